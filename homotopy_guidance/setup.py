@@ -1,0 +1,29 @@
+"""ament_python packaging of the homotopy_guidance ROS 2 node."""
+
+from glob import glob
+
+from setuptools import find_packages, setup
+
+PACKAGE = "homotopy_guidance"
+
+setup(
+    name=PACKAGE,
+    version="0.1.0",
+    packages=find_packages(exclude=["test", "tests"]),
+    data_files=[
+        # Marker that registers the package in the ament resource index.
+        ("share/ament_index/resource_index/packages", [f"resource/{PACKAGE}"]),
+        (f"share/{PACKAGE}", ["package.xml"]),
+        (f"share/{PACKAGE}/config", glob("config/*.yaml")),
+    ],
+    install_requires=["setuptools"],
+    zip_safe=True,
+    maintainer="Homotopy guidance team",
+    maintainer_email="guidance-team@example.com",
+    description="ROS 2 emergency-approach guidance node (homotopy path planning, bank commands).",
+    license="Apache-2.0",
+    entry_points={
+        # Filled in by the node: e.g. "homotopy_guidance_node = homotopy_guidance.node:main".
+        "console_scripts": [],
+    },
+)
