@@ -66,6 +66,6 @@ export AMENT_PREFIX_PATH="$VENV" CMAKE_PREFIX_PATH="$VENV"
 cd "$WS"
 colcon --log-base "$WS/log" build \
     --base-paths "$WS/src" --build-base "$WS/build" --install-base "$WS/install" \
-    --symlink-install --event-handlers console_cohesion+ summary+ \
+    --symlink-install --event-handlers summary+ \
     --cmake-args -DBUILD_TESTING=OFF -DPython3_EXECUTABLE="$PY"
 log "done: source ros2_ws/activate"

@@ -1,0 +1,146 @@
+"""Helpers for tests that talk to other ROS 2 processes over real DDS.
+
+conftest.py wraps these in fixtures (``ros_env``, ``spawn_ros``, ``ros_node``); import
+them directly (``from ros_helpers import ...``) only for what the fixtures don't cover.
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import time
+from collections.abc import Callable, Iterable, Mapping
+from pathlib import Path
+
+DEFAULT_TIMEOUT = 20.0  # s; DDS discovery on localhost takes well under a second
+
+
+def isolate_dds(environ: os._Environ | dict = os.environ) -> dict[str, str]:
+    """Give this test run its own DDS domain, discovered on localhost only.
+
+    ROS_DOMAIN_ID is taken from the pid, in 1..101 (0, the default every stray ROS
+    process uses, is avoided), so two test runs on one machine do not see each other.
+    Must run before rclpy creates its first context; children inherit ``environ``.
+    """
+    environ["ROS_DOMAIN_ID"] = str(1 + os.getpid() % 101)
+    environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+    environ.pop("ROS_STATIC_PEERS", None)
+    environ.pop("ROS_LOCALHOST_ONLY", None)  # deprecated in Jazzy; conflicts with the above
+    return {k: environ[k] for k in ("ROS_DOMAIN_ID", "ROS_AUTOMATIC_DISCOVERY_RANGE")}
+
+
+def resolve_command(command: str | os.PathLike, env: Mapping[str, str]) -> list[str]:
+    """argv for a console script found on env's PATH, or for a Python file (run with
+    this interpreter)."""
+    path = Path(command)
+    if path.suffix == ".py":
+        if not path.is_file():
+            raise FileNotFoundError(f"no such script: {path}")
+        return [sys.executable, str(path)]
+    found = shutil.which(str(command), path=env.get("PATH"))
+    if found is None:
+        raise FileNotFoundError(
+            f"console script {command!r} is not on PATH; was the workspace built "
+            "(make setup) and ros2_ws/activate sourced?")
+    return [found]
+
+
+class RosProcess:
+    """A ROS program in a child process, with its output in a log file."""
+
+    def __init__(self, command, args: Iterable[str], env: Mapping[str, str], log_path: Path):
+        self.argv = resolve_command(command, env) + [str(a) for a in args]
+        self.log_path = Path(log_path)
+        self._log = open(self.log_path, "wb")  # noqa: SIM115 -- open while the child runs; closed in stop()
+        # A new session, so stop() can signal the whole process group.
+        self.popen = subprocess.Popen(self.argv, env=dict(env), stdin=subprocess.DEVNULL,
+                                      stdout=self._log, stderr=subprocess.STDOUT,
+                                      start_new_session=True)
+
+    @property
+    def pid(self) -> int:
+        return self.popen.pid
+
+    def alive(self) -> bool:
+        return self.popen.poll() is None
+
+    def output(self) -> str:
+        self._log.flush()
+        return self.log_path.read_text(errors="replace")
+
+    def check_alive(self) -> None:
+        """Raise AssertionError (with the process output) if the process has exited."""
+        if not self.alive():
+            raise AssertionError(f"{' '.join(self.argv)} exited with code "
+                                 f"{self.popen.returncode}; output:\n{self.output()}")
+
+    def stop(self, timeout: float = 5.0) -> int:
+        """SIGINT (clean rclpy shutdown), then SIGTERM, then SIGKILL; returns the exit code."""
+        for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGKILL):
+            if not self.alive():
+                break
+            try:
+                os.killpg(self.popen.pid, sig)
+            except ProcessLookupError:
+                break
+            try:
+                self.popen.wait(timeout)
+            except subprocess.TimeoutExpired:
+                continue
+        self.popen.wait()
+        self._log.close()
+        return self.popen.returncode
+
+
+def spin_until(executor, predicate: Callable[[], object], timeout: float = DEFAULT_TIMEOUT,
+               what: str = "the condition", processes: Iterable[RosProcess] = ()) -> object:
+    """Spin ``executor`` until ``predicate()`` is truthy; return its value.
+
+    Fails (AssertionError) after ``timeout`` seconds, or as soon as one of
+    ``processes`` dies, with the processes' output in the message.
+    """
+    processes = list(processes)
+    deadline = time.monotonic() + timeout
+    while True:
+        value = predicate()
+        if value:
+            return value
+        for proc in processes:
+            proc.check_alive()
+        if time.monotonic() > deadline:
+            logs = "".join(f"\n--- {' '.join(p.argv)}:\n{p.output()}" for p in processes)
+            raise AssertionError(f"timed out after {timeout} s waiting for {what}{logs}")
+        executor.spin_once(timeout_sec=0.05)
+
+
+class RosTestNode:
+    """An rclpy node of the test process plus its executor, with waiting helpers."""
+
+    def __init__(self, node, executor):
+        self.node = node
+        self.executor = executor
+        executor.add_node(node)
+
+    def spin_until(self, predicate, timeout=DEFAULT_TIMEOUT, what="the condition", processes=()):
+        return spin_until(self.executor, predicate, timeout, what, processes)
+
+    def spin_for(self, seconds: float) -> None:
+        end = time.monotonic() + seconds
+        while time.monotonic() < end:
+            self.executor.spin_once(timeout_sec=min(0.05, max(end - time.monotonic(), 0)))
+
+    def collect(self, msg_type, topic: str, qos=10) -> list:
+        """Subscribe to ``topic``; returns the list that received messages are appended to."""
+        received: list = []
+        self.node.create_subscription(msg_type, topic, received.append, qos)
+        return received
+
+    def call(self, client, request, timeout=DEFAULT_TIMEOUT, processes=()):
+        """Wait for the service, call it, spin until the response; returns the response."""
+        self.spin_until(client.service_is_ready, timeout, f"service {client.srv_name}", processes)
+        future = client.call_async(request)
+        self.spin_until(future.done, timeout, f"a response from {client.srv_name}", processes)
+        return future.result()
