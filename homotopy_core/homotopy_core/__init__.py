@@ -1,0 +1,47 @@
+"""homotopy_core: fixed-cost homotopy solvers for emergency-approach path optimisation.
+
+The seed paper's methods (Ueno, "Numerical Methods for Trajectory Optimization of
+Aircraft"): the indirect homotopy method on the approach problem (sections 3-4) and the
+direct method on the launch problem (section 5). No ROS import anywhere in this package.
+"""
+
+from .approach import (
+    TurnPair,
+    linear_solve_count,
+    regrid_guess,
+    solve,
+    solve_approach,
+    solve_both_turns,
+    straight_line_guess,
+    turn_branches,
+)
+from .homotopy import HomotopyOptions
+from .problem import ApproachProblem
+from .result import ApproachResult, SolveStatus
+from .scaling import STANDARD_GRAVITY, Scaling, bank_angle, bank_rate, max_curvature
+
+__all__ = [
+    "STANDARD_GRAVITY",
+    "ApproachProblem",
+    "ApproachResult",
+    "HomotopyOptions",
+    "Scaling",
+    "SolveStatus",
+    "TurnPair",
+    "bank_angle",
+    "bank_rate",
+    "linear_solve_count",
+    "max_curvature",
+    "regrid_guess",
+    "solve",
+    "solve_approach",
+    "solve_both_turns",
+    "straight_line_guess",
+    "turn_branches",
+    "warm_up",
+]
+
+
+def warm_up(nodes: int = 100) -> None:
+    """Compile the kernels and touch every code path once (call before real-time use)."""
+    solve(ApproachProblem(-1.0, -0.5, 2.0, 2.0, nodes), HomotopyOptions(steps=1, newton_steps=1))

@@ -1,0 +1,317 @@
+"""Compiled (numba) kernels of the structured linear solve.
+
+Why compiled: one solve of the reduced banded system has ~30 k flops, but LAPACK's
+``gbtrs`` spends most of its time in per-row BLAS calls (measured ~35 us per solve with
+three right-hand sides at N = 100), and the seed's fixed-cost homotopy needs 82 solves.
+These kernels do the fill, the banded LU with partial pivoting, the Schur complement of
+the constant costates and the recovery of (x, y) in a single call with no allocation.
+Compilation happens once per machine (``cache=True``); :func:`homotopy_core.warm_up`
+triggers it before the first real solve.
+
+Band storage is LAPACK's: ``A[i, j]`` lives at ``ab[kl + ku + i - j, j]``, with ``kl``
+extra rows on top for the fill-in of row interchanges.
+"""
+
+from __future__ import annotations
+
+import numba
+import numpy as np
+
+from .layout import KAPPA as _KAPPA
+from .layout import LAM1 as _LAM1
+from .layout import LAM2 as _LAM2
+from .layout import N_BC as _N_BC
+from .layout import NODE_VARS as _NODE_VARS
+from .layout import PSI as _PSI
+from .layout import X as _X
+from .layout import Y as _Y
+
+BAND = 3
+"""Lower and upper bandwidth of the reduced (kappa, psi, lam1, lam2) system."""
+LDAB = 3 * BAND + 1
+"""Rows of the band storage (kl extra rows for pivoting fill-in)."""
+_KV = 2 * BAND  # row of the diagonal in band storage (kl + ku)
+SCHUR_RCOND = 1e-13
+"""Relative size below which the 2 x 2 Schur complement is treated as singular."""
+
+
+@numba.njit(cache=True)
+def band_lu(ab: np.ndarray, kl: int, ku: int, piv: np.ndarray) -> int:
+    """In-place banded LU with partial pivoting (LAPACK dgbtf2). Returns 0 or 1 + column."""
+    n = ab.shape[1]
+    kv = kl + ku
+    ju = 0
+    for j in range(n):
+        km = min(kl, n - 1 - j)
+        jp = 0
+        big = abs(ab[kv, j])
+        for r in range(1, km + 1):
+            if abs(ab[kv + r, j]) > big:
+                big = abs(ab[kv + r, j])
+                jp = r
+        piv[j] = j + jp
+        if big == 0.0 or not np.isfinite(big):
+            return j + 1
+        ju = max(ju, min(j + ku + jp, n - 1))
+        if jp != 0:
+            for c in range(j, ju + 1):
+                t = ab[kv + jp + j - c, c]
+                ab[kv + jp + j - c, c] = ab[kv + j - c, c]
+                ab[kv + j - c, c] = t
+        inv = 1.0 / ab[kv, j]
+        for r in range(1, km + 1):
+            ab[kv + r, j] *= inv
+        for c in range(j + 1, ju + 1):
+            a_jc = ab[kv + j - c, c]
+            if a_jc != 0.0:
+                for r in range(1, km + 1):
+                    ab[kv + j + r - c, c] -= ab[kv + r, j] * a_jc
+    return 0
+
+
+@numba.njit(cache=True)
+def band_lu_solve(ab: np.ndarray, kl: int, ku: int, piv: np.ndarray, rhs: np.ndarray) -> None:
+    """Solve with the factors of :func:`band_lu` (LAPACK dgbtrs), rhs shape (n, nrhs), in place."""
+    n = ab.shape[1]
+    kv = kl + ku
+    for j in range(n):
+        p = piv[j]
+        km = min(kl, n - 1 - j)
+        for q in range(rhs.shape[1]):
+            if p != j:
+                t = rhs[p, q]
+                rhs[p, q] = rhs[j, q]
+                rhs[j, q] = t
+            for r in range(1, km + 1):
+                rhs[j + r, q] -= ab[kv + r, j] * rhs[j, q]
+    for j in range(n - 1, -1, -1):
+        for q in range(rhs.shape[1]):
+            rhs[j, q] /= ab[kv, j]
+            for i in range(max(0, j - kv), j):
+                rhs[i, q] -= ab[kv + i - j, j] * rhs[j, q]
+
+
+@numba.njit(cache=True)
+def _put(ab: np.ndarray, i: int, j: int, v: float) -> None:
+    ab[_KV + i - j, j] = v
+
+
+@numba.njit(cache=True)
+def _fill(psi, lam3, lam4, b, h, ab, rhs) -> None:  # noqa: ANN001 (numba signature)
+    """Band of the reduced (kappa, psi, lam1, lam2) system and its three right-hand sides."""
+    n = psi.shape[0] - 1
+    m = 4 * (n + 1)
+    ab[:, :] = 0.0
+    rhs[:, :] = 0.0
+    hh = 0.5 * h
+    _put(ab, 0, 0, 1.0)
+    _put(ab, 1, 1, 1.0)
+    _put(ab, m - 2, m - 4, 1.0)
+    _put(ab, m - 1, m - 3, 1.0)
+    rhs[0, 0] = b[_KAPPA]
+    rhs[1, 0] = b[_PSI]
+    end = _N_BC + _NODE_VARS * n
+    rhs[m - 2, 0] = b[end + _KAPPA]
+    rhs[m - 1, 0] = b[end + _PSI]
+    for k in range(n):
+        r = 2 + 4 * k
+        c = 4 * k
+        ck = lam3 * np.cos(psi[k]) + lam4 * np.sin(psi[k])
+        ck1 = lam3 * np.cos(psi[k + 1]) + lam4 * np.sin(psi[k + 1])
+        # psi equation: psi_{k+1} - psi_k - h/2 (kappa_k + kappa_{k+1})
+        _put(ab, r, c + 1, -1.0)
+        _put(ab, r, c, -hh)
+        _put(ab, r, c + 5, 1.0)
+        _put(ab, r, c + 4, -hh)
+        # kappa equation: kappa_{k+1} - kappa_k + h/2 (lam1_k + lam1_{k+1})
+        _put(ab, r + 1, c, -1.0)
+        _put(ab, r + 1, c + 2, hh)
+        _put(ab, r + 1, c + 4, 1.0)
+        _put(ab, r + 1, c + 6, hh)
+        # lam2 equation: lam2_{k+1} - lam2_k - h/2 (s_k + s_{k+1}), s = lam3 sin - lam4 cos
+        _put(ab, r + 2, c + 3, -1.0)
+        _put(ab, r + 2, c + 1, -hh * ck)
+        _put(ab, r + 2, c + 7, 1.0)
+        _put(ab, r + 2, c + 5, -hh * ck1)
+        # lam1 equation: lam1_{k+1} - lam1_k + h/2 (lam2_k + lam2_{k+1})
+        _put(ab, r + 3, c + 2, -1.0)
+        _put(ab, r + 3, c + 3, hh)
+        _put(ab, r + 3, c + 6, 1.0)
+        _put(ab, r + 3, c + 7, hh)
+        f = _N_BC + _NODE_VARS * k
+        rhs[r, 0] = b[f + _PSI]
+        rhs[r + 1, 0] = b[f + _KAPPA]
+        rhs[r + 2, 0] = b[f + _LAM2]
+        rhs[r + 3, 0] = b[f + _LAM1]
+        rhs[r + 2, 1] = -hh * (np.sin(psi[k]) + np.sin(psi[k + 1]))
+        rhs[r + 2, 2] = hh * (np.cos(psi[k]) + np.cos(psi[k + 1]))
+
+
+@numba.njit(cache=True)
+def structured_solve(psi, lam3, lam4, b, h, ab, rhs, piv, out) -> int:  # noqa: ANN001
+    """Solve J(z) dz = b for the approach Jacobian; see discretisation's module docstring.
+
+    Parameters
+    ----------
+    psi : ndarray, shape (N + 1,)
+        Headings of z (the only node values the Jacobian depends on).
+    lam3, lam4 : float
+        Constant costates of z.
+    b : ndarray, shape (6 N + 8,)
+    h : float
+        Interval length rF / N.
+    ab, rhs, piv : ndarray
+        Work arrays, shapes (10, 4 (N + 1)), (4 (N + 1), 3), (4 (N + 1),).
+    out : ndarray, shape (6 (N + 1) + 2,)
+        Receives dz.
+
+    Returns
+    -------
+    int
+        0 on success, 1 for a singular band, 2 for a singular Schur complement.
+    """
+    n = psi.shape[0] - 1
+    _fill(psi, lam3, lam4, b, h, ab, rhs)
+    if band_lu(ab, BAND, BAND, piv) != 0:
+        return 1
+    band_lu_solve(ab, BAND, BAND, piv, rhs)
+    # Quadrature rows (x and y eliminated): C dw = d, C on the psi columns.
+    end = _N_BC + _NODE_VARS * n
+    dx = b[_X] - b[end + _X]
+    dy = b[_Y] - b[end + _Y]
+    for k in range(n):
+        dx += b[_N_BC + _NODE_VARS * k + _X]
+        dy += b[_N_BC + _NODE_VARS * k + _Y]
+    cw0 = cw1 = 0.0
+    cy00 = cy01 = cy10 = cy11 = 0.0
+    for j in range(n + 1):
+        w = h if 0 < j < n else 0.5 * h
+        s = w * np.sin(psi[j])
+        c = -w * np.cos(psi[j])
+        row = 4 * j + 1
+        cw0 += s * rhs[row, 0]
+        cw1 += c * rhs[row, 0]
+        cy00 += s * rhs[row, 1]
+        cy01 += s * rhs[row, 2]
+        cy10 += c * rhs[row, 1]
+        cy11 += c * rhs[row, 2]
+    det = cy00 * cy11 - cy01 * cy10
+    scale = max(abs(cy00), abs(cy01), abs(cy10), abs(cy11))
+    if not abs(det) > SCHUR_RCOND * scale * scale:
+        return 2
+    g0 = cw0 - dx
+    g1 = cw1 - dy
+    dlam3 = (cy11 * g0 - cy01 * g1) / det
+    dlam4 = (cy00 * g1 - cy10 * g0) / det
+    _assemble(psi, b, h, rhs, dlam3, dlam4, out)
+    return 0
+
+
+@numba.njit(cache=True)
+def _assemble(psi, b, h, rhs, dlam3, dlam4, out) -> None:  # noqa: ANN001
+    """dz from the reduced solution; dx, dy by the cumulative trapezoidal sums."""
+    n = psi.shape[0] - 1
+    hh = 0.5 * h
+    for j in range(n + 1):
+        o = _NODE_VARS * j
+        for v, col in ((_KAPPA, 0), (_PSI, 1), (_LAM1, 2), (_LAM2, 3)):
+            row = 4 * j + col
+            out[o + v] = rhs[row, 0] - rhs[row, 1] * dlam3 - rhs[row, 2] * dlam4
+    out[_X] = b[_X]
+    out[_Y] = b[_Y]
+    for k in range(n):
+        o, o1 = _NODE_VARS * k, _NODE_VARS * (k + 1)
+        dp0, dp1 = out[o + _PSI], out[o1 + _PSI]
+        f = _N_BC + _NODE_VARS * k
+        out[o1 + _X] = out[o + _X] + b[f + _X] - hh * (np.sin(psi[k]) * dp0 + np.sin(psi[k + 1]) * dp1)
+        out[o1 + _Y] = out[o + _Y] + b[f + _Y] + hh * (np.cos(psi[k]) * dp0 + np.cos(psi[k + 1]) * dp1)
+    out[_NODE_VARS * (n + 1)] = dlam3
+    out[_NODE_VARS * (n + 1) + 1] = dlam4
+
+
+@numba.njit(cache=True)
+def costate_least_squares(psi, kappa, h, ab, rhs, piv, out) -> int:  # noqa: ANN001
+    """Least-squares costates for given states (seed Eq. 16-17), via normal equations.
+
+    Unknowns a = (lam1_0, lam2_0, ..., lam1_N, lam2_N) and g = (lam3, lam4). Per interval
+    k the rows of f that hold costates are, with hh = h / 2, S_k = sin psi_k + sin psi_k+1
+    and C_k = cos psi_k + cos psi_k+1::
+
+        kappa eq: hh a[2k] + hh a[2k+2] + (kappa_k+1 - kappa_k)
+        lam1 eq:  -a[2k] + a[2k+2] + hh a[2k+1] + hh a[2k+3]
+        lam2 eq:  -a[2k+1] + a[2k+3] - hh S_k g0 + hh C_k g1
+
+    so P^T P is banded (bandwidth 3 in this order) with a border of two columns: it is
+    solved like the Jacobian, by :func:`band_lu` with three right-hand sides and a 2 x 2
+    Schur complement.
+
+    Parameters
+    ----------
+    psi, kappa : ndarray, shape (N + 1,)
+    h : float
+    ab, rhs, piv : ndarray
+        Work arrays, shapes (10, 2 (N + 1)), (2 (N + 1), 3), (2 (N + 1),).
+    out : ndarray, shape (2 (N + 1) + 2,)
+        Receives (a, g).
+
+    Returns
+    -------
+    int
+        0 on success, 1 for a singular band, 2 for a singular Schur complement.
+    """
+    n = psi.shape[0] - 1
+    ab[:, :] = 0.0
+    rhs[:, :] = 0.0
+    hh = 0.5 * h
+    m = 2 * (n + 1)
+    m_ag = np.zeros((m, 2))
+    m_gg = np.zeros((2, 2))
+    r_g = np.zeros(2)
+    g = np.zeros((3, 6))
+    for k in range(n):
+        s_k = np.sin(psi[k]) + np.sin(psi[k + 1])
+        c_k = np.cos(psi[k]) + np.cos(psi[k + 1])
+        g[0, 0], g[0, 2] = hh, hh
+        g[1, 0], g[1, 1], g[1, 2], g[1, 3] = -1.0, hh, 1.0, hh
+        g[2, 1], g[2, 3], g[2, 4], g[2, 5] = -1.0, 1.0, -hh * s_k, hh * c_k
+        q = kappa[k + 1] - kappa[k]
+        base = 2 * k
+        for i in range(6):
+            for j in range(6):
+                v = g[0, i] * g[0, j] + g[1, i] * g[1, j] + g[2, i] * g[2, j]
+                if i < 4 and j < 4:
+                    ab[_KV + (base + i) - (base + j), base + j] += v
+                elif i < 4:
+                    m_ag[base + i, j - 4] += v
+                elif j >= 4:
+                    m_gg[i - 4, j - 4] += v
+            if i < 4:
+                rhs[base + i, 0] -= g[0, i] * q
+            else:
+                r_g[i - 4] -= g[0, i] * q
+    rhs[:, 1:] = m_ag
+    if band_lu(ab, BAND, BAND, piv) != 0:
+        return 1
+    band_lu_solve(ab, BAND, BAND, piv, rhs)
+    s00, s01, s10, s11 = m_gg[0, 0], m_gg[0, 1], m_gg[1, 0], m_gg[1, 1]
+    t0, t1 = r_g[0], r_g[1]
+    for i in range(m):  # Schur complement M_gg - M_ga Y and r_g - M_ga W
+        b0, b1 = m_ag[i, 0], m_ag[i, 1]
+        s00 -= b0 * rhs[i, 1]
+        s01 -= b0 * rhs[i, 2]
+        s10 -= b1 * rhs[i, 1]
+        s11 -= b1 * rhs[i, 2]
+        t0 -= b0 * rhs[i, 0]
+        t1 -= b1 * rhs[i, 0]
+    det = s00 * s11 - s01 * s10
+    scale = max(abs(s00), abs(s01), abs(s10), abs(s11))
+    if not abs(det) > SCHUR_RCOND * scale * scale:
+        return 2
+    g0 = (s11 * t0 - s01 * t1) / det
+    g1 = (s00 * t1 - s10 * t0) / det
+    for i in range(m):
+        out[i] = rhs[i, 0] - rhs[i, 1] * g0 - rhs[i, 2] * g1
+    out[m] = g0
+    out[m + 1] = g1
+    return 0
+

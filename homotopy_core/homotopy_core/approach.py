@@ -1,0 +1,289 @@
+"""Solve the approach problem by the seed's homotopy method, at a fixed, known cost.
+
+Pipeline (each step a short function below)::
+
+    initial guess z0 (straight line, or a previous solution re-gridded)
+      -> costates by least squares (Eq. 17) when the guess has none
+      -> f0 = f(z0)
+      -> RK4 over alpha in [0, 1] of dz/dalpha = -J(z)^-1 f0 (Eq. 15)
+      -> a fixed number of Newton corrections
+      -> ApproachResult (status, never an exception)
+"""
+
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+import numpy as np
+
+from .costate import estimate_costates
+from .discretisation import StructuredSolver, residual, trapezoid_weights
+from .homotopy import HomotopyOptions, SingularSystemError, rk4_step
+from .layout import KAPPA, LAM1, LAM2, NODE_VARS, PSI, X, Y, n_unknowns, split
+from .problem import ApproachProblem
+from .result import STATUS_MESSAGES, ApproachResult, SolveStatus
+
+TWO_PI = 2.0 * math.pi
+
+
+class TurnPair(NamedTuple):
+    """Solutions onto the same final heading turning each way (seed Fig. 3)."""
+
+    right: ApproachResult
+    """psi0 in [0, 2 pi): net clockwise (or no) turn."""
+    left: ApproachResult
+    """psi0 in [-2 pi, 0): net counter-clockwise turn."""
+
+
+def straight_line_guess(problem: ApproachProblem) -> np.ndarray:
+    """The seed's initial guess: every state linear in r, costates zero.
+
+    Returns
+    -------
+    ndarray, shape (6 (N + 1) + 2,)
+    """
+    z = np.zeros(n_unknowns(problem.nodes))
+    zn, _ = split(z, problem.nodes)
+    s = np.linspace(1.0, 0.0, problem.nodes + 1)  # from the initial to the final value 0
+    zn[:, PSI] = problem.psi0 * s
+    zn[:, X] = problem.x0 * s
+    zn[:, Y] = problem.y0 * s
+    return z
+
+
+def regrid_guess(previous: ApproachResult, problem: ApproachProblem, length_scale: float = 1.0) -> np.ndarray:
+    """A previous solution as the guess for a new problem (warm start).
+
+    The previous path is aligned at its end (the threshold): the new downrange rF
+    samples the last rF of it (held at its start value if rF is longer). States and
+    costates are interpolated linearly onto the new grid.
+
+    Parameters
+    ----------
+    previous : ApproachResult
+    problem : ApproachProblem
+    length_scale : float
+        Previous length unit in new units (L_old / L_new): lengths scale by it,
+        kappa by 1/length_scale, lam1, lam2, (lam3, lam4) by its -2, -3, -4th powers.
+
+    Returns
+    -------
+    ndarray, shape (6 (N + 1) + 2,)
+    """
+    a = length_scale
+    r_new = np.linspace(0.0, problem.rf, problem.nodes + 1)
+    r_old = np.clip((r_new + previous.rf * a - problem.rf) / a, 0.0, previous.rf)
+    z = np.empty(n_unknowns(problem.nodes))
+    zn, glob = split(z, problem.nodes)
+    fields = {
+        KAPPA: previous.kappa / a,
+        PSI: previous.psi,
+        X: previous.x * a,
+        Y: previous.y * a,
+        LAM1: previous.lam[:, 0] / a**2,
+        LAM2: previous.lam[:, 1] / a**3,
+    }
+    for var, values in fields.items():
+        zn[:, var] = np.interp(r_old, previous.r, values)
+    glob[:] = previous.lam[0, 2:] / a**4
+    return z
+
+
+def _continue(z0: np.ndarray, problem: ApproachProblem, options: HomotopyOptions, record: bool):
+    """RK4 homotopy then Newton; returns (z, linear solves done, status, history)."""
+    solver = StructuredSolver(problem.nodes, problem.rf)
+    minus_f0 = -residual(z0, problem)
+    dalpha = 1.0 / options.steps
+    history = [_path(z0, problem.nodes)] if record else None
+    z, solves = z0, 0
+    try:
+        for i in range(options.steps):
+            z = rk4_step(lambda zz, _alpha: solver.solve(zz, minus_f0), z, i * dalpha, dalpha)
+            solves += 4
+            if not np.isfinite(z).all():
+                return z, solves, SolveStatus.NON_FINITE, history
+            if record:
+                history.append(_path(z, problem.nodes))
+        for _ in range(options.newton_steps):
+            z = z + solver.solve(z, -residual(z, problem))
+            solves += 1
+    except SingularSystemError:
+        return z, solves, SolveStatus.SINGULAR_JACOBIAN, history
+    if not np.isfinite(z).all():
+        return z, solves, SolveStatus.NON_FINITE, history
+    return z, solves, SolveStatus.SUCCESS, history
+
+
+def _path(z: np.ndarray, nodes: int) -> np.ndarray:
+    zn, _ = split(z, nodes)
+    return zn[:, [X, Y]].T.copy()
+
+
+def _result(
+    z: np.ndarray,
+    problem: ApproachProblem,
+    options: HomotopyOptions,
+    status: SolveStatus,
+    solves: int,
+    costate_solves: int,
+    history: list | None,
+) -> ApproachResult:
+    """Package z; a SUCCESS from the iteration is downgraded if f is above tolerance."""
+    n = problem.nodes
+    zn, glob = split(z, n)
+    f = residual(z, problem)
+    res_norm = float(np.max(np.abs(f))) if np.isfinite(f).all() else math.inf
+    if status is SolveStatus.SUCCESS and not res_norm <= options.tol:
+        status = SolveStatus.NOT_CONVERGED
+    u = -zn[:, LAM1]
+    bc = np.concatenate((f[:4], f[-4:]))
+    message = STATUS_MESSAGES[status]
+    if status is SolveStatus.NOT_CONVERGED:
+        message += f" (|f| = {res_norm:.3g} > tol = {options.tol:.3g})"
+    lam = np.column_stack((zn[:, LAM1], zn[:, LAM2], np.broadcast_to(glob, (n + 1, 2))))
+    return ApproachResult(
+        converged=status is SolveStatus.SUCCESS,
+        status=status,
+        message=message,
+        cost=float(0.5 * trapezoid_weights(n, problem.rf / n) @ (u * u)),
+        residual_norm=res_norm,
+        bc_error=bc,
+        linear_solves=solves,
+        costate_solves=costate_solves,
+        r=np.linspace(0.0, problem.rf, n + 1),
+        kappa=zn[:, KAPPA].copy(),
+        psi=zn[:, PSI].copy(),
+        x=zn[:, X].copy(),
+        y=zn[:, Y].copy(),
+        u=u,
+        lam=lam,
+        psi0=problem.psi0,
+        history=None if history is None else np.array(history),
+    )
+
+
+def _failed(problem: ApproachProblem, status: SolveStatus, reason: str) -> ApproachResult:
+    """Result for data the method cannot start from (NaN arrays, nothing solved)."""
+    n = problem.nodes if isinstance(problem.nodes, int) and problem.nodes > 0 else 1
+    nan = np.full(n + 1, np.nan)
+    return ApproachResult(
+        converged=False,
+        status=status,
+        message=f"{STATUS_MESSAGES[status]}: {reason}",
+        cost=math.nan,
+        residual_norm=math.inf,
+        bc_error=np.full(8, np.nan),
+        linear_solves=0,
+        costate_solves=0,
+        r=nan.copy(),
+        kappa=nan.copy(),
+        psi=nan.copy(),
+        x=nan.copy(),
+        y=nan.copy(),
+        u=nan.copy(),
+        lam=np.full((n + 1, 4), np.nan),
+        psi0=problem.psi0,
+    )
+
+
+def solve(
+    problem: ApproachProblem,
+    options: HomotopyOptions | None = None,
+    *,
+    guess: ApproachResult | None = None,
+    guess_length_scale: float = 1.0,
+    record: bool = False,
+) -> ApproachResult:
+    """Solve one approach problem with the fixed-cost homotopy.
+
+    Parameters
+    ----------
+    problem : ApproachProblem
+    options : HomotopyOptions, optional
+    guess : ApproachResult, optional
+        Previous solution to warm-start from (see :func:`regrid_guess`); its costates
+        are used, so no costate estimate is made. Default: the straight line.
+    guess_length_scale : float
+        ``L_old / L_new`` when the guess was solved in other length units.
+    record : bool
+        Keep the path at every RK4 step in ``result.history``.
+
+    Returns
+    -------
+    ApproachResult
+        Never raises for numerical trouble or bad data: see ``status``.
+    """
+    options = options or HomotopyOptions()
+    reason = problem.invalid_reason()
+    if reason:
+        return _failed(problem, SolveStatus.INVALID_INPUT, reason)
+    reason = problem.infeasible_reason()
+    if reason:
+        return _failed(problem, SolveStatus.INFEASIBLE, reason)
+    if guess is None:
+        z0 = estimate_costates(straight_line_guess(problem), problem)
+        costate_solves = 1
+    else:
+        z0 = regrid_guess(guess, problem, guess_length_scale)
+        costate_solves = 0
+    if not np.isfinite(z0).all():
+        return _failed(problem, SolveStatus.NON_FINITE, "non-finite initial guess")
+    z, solves, status, history = _continue(z0, problem, options, record)
+    return _result(z, problem, options, status, solves, costate_solves, history)
+
+
+def solve_approach(
+    x0: float,
+    y0: float,
+    psi0: float,
+    rf: float,
+    *,
+    nodes: int = 100,
+    steps: int = 20,
+    newton_steps: int = 2,
+    tol: float = 1e-8,
+    guess: ApproachResult | None = None,
+    record: bool = False,
+) -> ApproachResult:
+    """Minimum integral of squared curvature rate from (x0, y0, psi0) to the threshold.
+
+    Nondimensional: threshold at the origin, landing along +x, path length ``rf``.
+    ``psi0``'s 2 pi branch selects the turn (see :func:`solve_both_turns`). The cost is
+    ``4 * steps + newton_steps`` Jacobian factorizations, whatever the data
+    (:func:`linear_solve_count`).
+
+    Examples
+    --------
+    >>> import math
+    >>> res = solve_approach(-1.0, -0.5, 3 * math.pi / 4, 2.0)   # seed Fig. 1
+    >>> res.converged, res.linear_solves
+    (True, 82)
+    """
+    try:
+        options = HomotopyOptions(steps=steps, newton_steps=newton_steps, tol=tol)
+    except (TypeError, ValueError) as exc:
+        return _failed(ApproachProblem(x0, y0, psi0, rf, nodes), SolveStatus.INVALID_INPUT, str(exc))
+    return solve(ApproachProblem(x0, y0, psi0, rf, nodes), options, guess=guess, record=record)
+
+
+def turn_branches(psi0: float) -> tuple[float, float]:
+    """(right, left) 2 pi branches of a heading: in [0, 2 pi) and [-2 pi, 0)."""
+    right = math.fmod(psi0, TWO_PI)
+    if right < 0.0:
+        right += TWO_PI
+    return right, right - TWO_PI
+
+
+def solve_both_turns(x0: float, y0: float, psi0: float, rf: float, **kwargs) -> TurnPair:
+    """Solve the right- and the left-turn problems (seed Fig. 3); kwargs as solve_approach."""
+    right, left = turn_branches(psi0)
+    return TurnPair(
+        right=solve_approach(x0, y0, right, rf, **kwargs),
+        left=solve_approach(x0, y0, left, rf, **kwargs),
+    )
+
+
+def linear_solve_count(steps: int = 20, newton_steps: int = 2) -> int:
+    """Jacobian factorizations of one solve, known before solving."""
+    return HomotopyOptions(steps=steps, newton_steps=newton_steps).linear_solves

@@ -1,0 +1,81 @@
+"""Fixed-step continuation: the homotopy of seed Eq. 12-15 integrated with RK4.
+
+With g(xi) = f(xi) - f(xi0) (Eq. 14) the homotopy F = alpha f + (1 - alpha) g has the
+solution path (Eq. 15)::
+
+    d xi / d alpha = -(df/dxi)^-1 f(xi0),     xi(0) = xi0,   f(xi(1)) = 0.
+
+Integrating it from alpha = 0 to 1 with ``steps`` fixed RK4 steps, then taking
+``newton_steps`` Newton corrections, costs exactly ``4 * steps + newton_steps`` Jacobian
+factorizations, whatever the problem data: the computation time is known before solving.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+RK4_STAGES = 4
+
+
+class SingularSystemError(ArithmeticError):
+    """A linear system of the continuation could not be solved."""
+
+
+@dataclass(frozen=True)
+class HomotopyOptions:
+    """Method options, separate from the problem (python-control / rockit style).
+
+    Parameters
+    ----------
+    steps : int
+        Fixed RK4 steps over alpha in [0, 1] (seed: delta alpha = 0.05, so 20).
+    newton_steps : int
+        Newton corrector steps after the integration.
+    tol : float
+        Max-norm of f below which the solve is reported converged.
+    """
+
+    steps: int = 20
+    newton_steps: int = 2
+    tol: float = 1e-8
+
+    def __post_init__(self) -> None:
+        if int(self.steps) != self.steps or self.steps < 1:
+            raise ValueError(f"steps must be a positive integer, got {self.steps!r}")
+        if int(self.newton_steps) != self.newton_steps or self.newton_steps < 0:
+            raise ValueError(f"newton_steps must be a non-negative integer, got {self.newton_steps!r}")
+        if not (np.isfinite(self.tol) and self.tol > 0):
+            raise ValueError(f"tol must be positive and finite, got {self.tol!r}")
+
+    @property
+    def linear_solves(self) -> int:
+        """Jacobian factorizations of one solve: ``4 * steps + newton_steps``."""
+        return RK4_STAGES * self.steps + self.newton_steps
+
+
+Rhs = Callable[[np.ndarray, float], np.ndarray]
+
+
+def rk4_step(rhs: Rhs, z: np.ndarray, alpha: float, dalpha: float) -> np.ndarray:
+    """One classical RK4 step of ``dz/dalpha = rhs(z, alpha)``.
+
+    Parameters
+    ----------
+    rhs : callable
+        ``rhs(z, alpha) -> dz``, arrays of shape (n,). May raise
+        :class:`SingularSystemError`.
+    z : ndarray, shape (n,)
+    alpha, dalpha : float
+
+    Returns
+    -------
+    ndarray, shape (n,)
+    """
+    k1 = rhs(z, alpha)
+    k2 = rhs(z + 0.5 * dalpha * k1, alpha + 0.5 * dalpha)
+    k3 = rhs(z + 0.5 * dalpha * k2, alpha + 0.5 * dalpha)
+    k4 = rhs(z + dalpha * k3, alpha + dalpha)
+    return z + (dalpha / 6.0) * (k1 + 2.0 * (k2 + k3) + k4)

@@ -1,0 +1,70 @@
+"""The emergency-approach optimal-control problem (seed Eq. 19-25), nondimensional.
+
+Independent variable: downrange r in [0, rF] (the path length in level flight).
+States: curvature kappa, heading psi, position (x, y) = (xi, eta); input u = d kappa/dr::
+
+    d kappa/dr = u,   d psi/dr = kappa,   dx/dr = cos psi,   dy/dr = sin psi   (19-22)
+    kappa(0) = 0, psi(0) = psi0, x(0) = x0, y(0) = y0                          (23)
+    kappa(rF) = psi(rF) = x(rF) = y(rF) = 0                                     (24)
+    minimise J = integral_0^rF u**2 / 2 dr                                      (25)
+
+The threshold is the origin and the landing direction is +x (heading 0). psi0 is not
+reduced modulo 2*pi: psi0 and psi0 - 2*pi are different problems (a right and a left
+turn onto the same final heading, seed Fig. 3).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+MIN_NODES = 4
+"""Fewest intervals for which the discretisation is meaningful."""
+
+
+@dataclass(frozen=True)
+class ApproachProblem:
+    """Initial state and downrange of one approach problem.
+
+    Parameters
+    ----------
+    x0, y0 : float
+        Initial position, threshold at the origin, landing direction +x.
+    psi0 : float
+        Initial heading [rad], counter-clockwise from +x; its 2*pi branch chooses the turn.
+    rf : float
+        Path length to fly (final downrange); must exceed the distance to the threshold.
+    nodes : int
+        Number of intervals N of the discretisation.
+    """
+
+    x0: float
+    y0: float
+    psi0: float
+    rf: float
+    nodes: int = 100
+
+    @property
+    def distance(self) -> float:
+        """Straight-line distance from the initial position to the threshold."""
+        return math.hypot(self.x0, self.y0)
+
+    def invalid_reason(self) -> str:
+        """Why the data are outside the domain of the method, or '' if they are fine."""
+        values = (self.x0, self.y0, self.psi0, self.rf)
+        if not all(isinstance(v, (int, float)) and math.isfinite(v) for v in values):
+            return f"non-finite problem data {values}"
+        if int(self.nodes) != self.nodes or self.nodes < MIN_NODES:
+            return f"nodes must be an integer >= {MIN_NODES}, got {self.nodes!r}"
+        if self.rf <= 0.0:
+            return f"downrange must be positive, got {self.rf}"
+        return ""
+
+    def infeasible_reason(self) -> str:
+        """Why no path of length rf can exist, or '' (a path must be longer than the chord)."""
+        if self.rf <= self.distance:
+            return (
+                f"downrange {self.rf:.6g} is not longer than the distance "
+                f"{self.distance:.6g} to the threshold"
+            )
+        return ""

@@ -1,0 +1,104 @@
+"""Solver statuses and result objects.
+
+Solvers never raise for a numerical failure: they return a result whose ``status``
+and ``message`` say what happened, in the style of :class:`scipy.optimize.OptimizeResult`
+and python-control's ``OptimalControlResult``. ``converged`` is true only for
+:attr:`SolveStatus.SUCCESS`.
+"""
+
+from __future__ import annotations
+
+import enum
+from dataclasses import dataclass, field
+
+import numpy as np
+
+
+class SolveStatus(enum.IntEnum):
+    """Outcome of a solve."""
+
+    SUCCESS = 0
+    """Residual and boundary errors below tolerance."""
+    NOT_CONVERGED = 1
+    """Finished the fixed number of steps with the residual above tolerance."""
+    SINGULAR_JACOBIAN = 2
+    """A linear system of the homotopy or of the corrector was singular."""
+    NON_FINITE = 3
+    """A non-finite value appeared in the iterate."""
+    INVALID_INPUT = 4
+    """The problem data were not finite or out of the domain of the method."""
+    INFEASIBLE = 5
+    """No solution can exist (e.g. a path shorter than the distance to the threshold)."""
+
+
+STATUS_MESSAGES = {
+    SolveStatus.SUCCESS: "converged",
+    SolveStatus.NOT_CONVERGED: "residual above tolerance after the fixed number of steps",
+    SolveStatus.SINGULAR_JACOBIAN: "singular Jacobian",
+    SolveStatus.NON_FINITE: "non-finite value in the iterate",
+    SolveStatus.INVALID_INPUT: "invalid problem data",
+    SolveStatus.INFEASIBLE: "infeasible problem",
+}
+
+
+@dataclass
+class ApproachResult:
+    """Solution of the nondimensional approach problem (seed Eq. 19-25).
+
+    All arrays have shape ``(nodes + 1,)`` and are nondimensional: lengths in units of
+    the problem's reference length, ``kappa`` in 1/length, ``u`` in 1/length**2.
+
+    Attributes
+    ----------
+    converged : bool
+        True only when ``status`` is :attr:`SolveStatus.SUCCESS`.
+    status : SolveStatus
+    message : str
+    cost : float
+        J = integral of u**2 / 2 over r (trapezoidal rule).
+    residual_norm : float
+        Max-norm of the discretised necessary conditions f at the returned iterate.
+    bc_error : ndarray, shape (8,)
+        Boundary-condition errors ``[kappa(0), psi(0)-psi0, x(0)-x0, y(0)-y0,
+        kappa(rF), psi(rF), x(rF), y(rF)]``.
+    linear_solves : int
+        Jacobian factorizations used; fixed by the options alone.
+    costate_solves : int
+        Least-squares solves of the costate estimate (seed Eq. 17): 1 on a cold start.
+    r, kappa, psi, x, y, u : ndarray, shape (nodes + 1,)
+        Downrange, curvature, heading, position and curvature rate.
+    lam : ndarray, shape (nodes + 1, 4)
+        Costates lambda_1..lambda_4 (lambda_3, lambda_4 are constant).
+    psi0 : float
+        Initial heading of the problem solved (its 2*pi branch selects the turn).
+    history : ndarray, shape (steps + 1, 2, nodes + 1) or None
+        Path ``(x, y)`` at every homotopy step alpha = 0, 1/steps, ..., 1, when recorded.
+    """
+
+    converged: bool
+    status: SolveStatus
+    message: str
+    cost: float
+    residual_norm: float
+    bc_error: np.ndarray
+    linear_solves: int
+    costate_solves: int
+    r: np.ndarray
+    kappa: np.ndarray
+    psi: np.ndarray
+    x: np.ndarray
+    y: np.ndarray
+    u: np.ndarray
+    lam: np.ndarray
+    psi0: float
+    history: np.ndarray | None = field(default=None, repr=False)
+
+    @property
+    def turn_direction(self) -> int:
+        """+1 for a net left (counter-clockwise) turn, -1 for right, 0 for none."""
+        return int(np.sign(-self.psi0))
+
+    @property
+    def rf(self) -> float:
+        """Final downrange."""
+        return float(self.r[-1])
