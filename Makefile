@@ -36,8 +36,8 @@ demo: setup
 
 # pytest exit 5 = no tests collected: a failure here, CI must not pass having run nothing.
 test: setup
-	$(ACTIVATE) && { python -m pytest tests -p no:cacheprovider; rc=$$?; } ; \
-	if [ $$rc -eq 5 ]; then echo "make test: pytest collected no tests: failing" >&2; fi; \
+	$(ACTIVATE); rc=0; python -m pytest tests -p no:cacheprovider || rc=$$?; \
+	if [ $$rc -eq 5 ]; then echo "make test: FAILED: pytest collected no tests" >&2; fi; \
 	exit $$rc
 
 lint: setup
