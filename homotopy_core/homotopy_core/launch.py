@@ -32,7 +32,7 @@ NODE_SIZE = 5
 X, Y, VX, VY, THETA = range(NODE_SIZE)
 ALTITUDE = 0.2
 """Final altitude of the seed's example."""
-GUESS_FINAL_STATE = (0.4, 0.2, 0.8, 0.4)
+GUESS_FINAL_STATE = (0.3, 0.2, 0.6, 0.4)
 """Final (x, y, vx, vy) of the crude initial guess: states linear in t from rest."""
 
 
