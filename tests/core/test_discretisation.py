@@ -1,0 +1,228 @@
+"""The discretised necessary conditions: residual, Jacobian, structured solve, costate estimate.
+
+Every fast kernel is checked against a slow, obviously-correct reference:
+
+* ``jacobian`` (sparse) against central finite differences of ``residual``;
+* ``StructuredSolver.solve`` (numba, block elimination) against ``scipy.sparse.linalg.spsolve``
+  of the sparse Jacobian;
+* ``estimate_costates`` (numba normal equations) against a dense ``numpy.linalg.lstsq`` on the
+  costate columns P of the dense Jacobian, with q = f(X, Lambda = 0) (seed Eq. 16-17).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+import scipy.sparse.linalg as spla
+from homotopy_core.costate import costate_columns, estimate_costates
+from homotopy_core.discretisation import StructuredSolver, jacobian, residual, trapezoid_weights
+from homotopy_core.layout import KAPPA, LAM1, LAM2, N_GLOBAL, NODE_VARS, PSI, X, Y, n_equations, n_unknowns, split
+from homotopy_core.problem import ApproachProblem
+
+NODES = (4, 7, 25, 100)
+
+
+def _problem(nodes: int, rf: float = 2.0) -> ApproachProblem:
+    return ApproachProblem(-1.0, -0.5, 3.0 * math.pi / 4.0, rf, nodes)
+
+
+def _random_z(rng: np.random.Generator, nodes: int, lam_scale: float = 1.0) -> np.ndarray:
+    """Random point: O(1) states, headings over several turns, costates of size lam_scale."""
+    z = np.empty(n_unknowns(nodes))
+    zn, glob = split(z, nodes)
+    zn[:, KAPPA] = rng.normal(0.0, 2.0, nodes + 1)
+    zn[:, PSI] = rng.uniform(-2.0 * math.pi, 2.0 * math.pi, nodes + 1)
+    zn[:, X] = rng.normal(0.0, 1.0, nodes + 1)
+    zn[:, Y] = rng.normal(0.0, 1.0, nodes + 1)
+    zn[:, LAM1] = rng.normal(0.0, lam_scale, nodes + 1)
+    zn[:, LAM2] = rng.normal(0.0, lam_scale, nodes + 1)
+    glob[:] = rng.normal(0.0, lam_scale, N_GLOBAL)
+    return z
+
+
+def _fd_jacobian(z: np.ndarray, problem: ApproachProblem, step: float) -> np.ndarray:
+    """Dense central-difference Jacobian of residual, column by column."""
+    cols = []
+    for j in range(z.size):
+        e = np.zeros_like(z)
+        e[j] = step
+        cols.append((residual(z + e, problem) - residual(z - e, problem)) / (2.0 * step))
+    return np.column_stack(cols)
+
+
+@pytest.mark.parametrize("nodes", NODES)
+def test_shapes_follow_layout(nodes):
+    problem = _problem(nodes)
+    z = _random_z(np.random.default_rng(nodes), nodes)
+    assert z.shape == (6 * (nodes + 1) + 2,)
+    assert n_equations(nodes) == n_unknowns(nodes) == 6 * nodes + 8
+    assert residual(z, problem).shape == (n_equations(nodes),)
+    assert jacobian(z, problem).shape == (n_equations(nodes), n_unknowns(nodes))
+    assert StructuredSolver(nodes, problem.rf).solve(z, np.ones(n_equations(nodes))).shape == (n_unknowns(nodes),)
+    cols = costate_columns(nodes)
+    assert cols.shape == (2 * (nodes + 1) + N_GLOBAL,)
+    assert np.unique(cols).size == cols.size
+    assert estimate_costates(z, problem).shape == z.shape
+
+
+@pytest.mark.parametrize("nodes", NODES)
+def test_jacobian_matches_central_differences(nodes):
+    """Central differences with step e have truncation error e**2/6 |f'''| and rounding error
+    ~ eps |f| / e. f is linear except for h/2 * (cos, sin, lam3 sin, lam4 cos)(psi), whose third
+    derivatives are <= h/2 * (1 + |lam3| + |lam4|) <~ 5, and |f| <~ 30 here, so with e = 1e-5
+    the error is <~ 1e-10 + 1e-9; tolerance 1e-7 absolute leaves a wide margin yet is far below
+    any real entry (h/2 >= 0.01, unit entries)."""
+    rng = np.random.default_rng(1000 + nodes)
+    problem = _problem(nodes)
+    for _ in range(3):
+        z = _random_z(rng, nodes)
+        exact = jacobian(z, problem).toarray()
+        fd = _fd_jacobian(z, problem, 1e-5)
+        np.testing.assert_allclose(exact, fd, rtol=0.0, atol=1e-7)
+
+
+@pytest.mark.parametrize("nodes", NODES)
+def test_residual_boundary_rows(nodes):
+    """The first and last four rows of f are the boundary conditions (seed Eq. 23-24)."""
+    problem = _problem(nodes)
+    z = _random_z(np.random.default_rng(nodes), nodes)
+    zn, _ = split(z, nodes)
+    f = residual(z, problem)
+    np.testing.assert_array_equal(f[:4], zn[0, :4] - (0.0, problem.psi0, problem.x0, problem.y0))
+    np.testing.assert_array_equal(f[-4:], zn[-1, :4])
+
+
+def _relative_error(a: np.ndarray, b: np.ndarray) -> float:
+    return float(np.linalg.norm(a - b) / np.linalg.norm(b))
+
+
+@pytest.mark.parametrize("nodes", NODES)
+@pytest.mark.parametrize("lam_scale", [1.0, 1e3])
+def test_structured_solve_matches_sparse_lu(nodes, lam_scale):
+    """Both are backward-stable LU solves, so they agree to ~cond(J) eps; cond(J) is 1e5-1e7
+    here (measured), so the agreement should be 1e-9 or better (measured 1e-15 to 2e-13)."""
+    rng = np.random.default_rng(2000 + nodes)
+    problem = _problem(nodes)
+    solver = StructuredSolver(nodes, problem.rf)
+    for _ in range(3):
+        z = _random_z(rng, nodes, lam_scale)
+        jac = jacobian(z, problem)
+        b = rng.normal(size=n_equations(nodes))
+        ref = spla.spsolve(jac.tocsc(), b)
+        got = solver.solve(z, b)
+        assert _relative_error(got, ref) <= 1e-9
+        assert np.linalg.norm(jac @ got - b) <= 1e-9 * np.linalg.norm(b) * max(1.0, lam_scale)
+
+
+@pytest.mark.parametrize("nodes", NODES)
+def test_structured_solve_with_zero_constant_costates(nodes):
+    """lam3 = lam4 = 0 (the straight line's costates before the estimate): the lam2 rows lose
+    their psi entries, the system stays nonsingular through the lam3, lam4 columns."""
+    rng = np.random.default_rng(3000 + nodes)
+    problem = _problem(nodes)
+    z = _random_z(rng, nodes)
+    z[-N_GLOBAL:] = 0.0
+    jac = jacobian(z, problem)
+    b = rng.normal(size=n_equations(nodes))
+    ref = spla.spsolve(jac.tocsc(), b)
+    got = StructuredSolver(nodes, problem.rf).solve(z, b)
+    assert _relative_error(got, ref) <= 1e-9
+
+
+@pytest.mark.parametrize("nodes", NODES)
+def test_structured_solve_with_large_values(nodes):
+    """Large constant costates (1e6) and a large right-hand side (1e8): still the LU answer.
+    cond(J) grows to 1e11-1e13 (measured); the measured agreement is <= 4e-12, bound 1e-8."""
+    rng = np.random.default_rng(4000 + nodes)
+    problem = _problem(nodes)
+    z = _random_z(rng, nodes)
+    z[-N_GLOBAL:] = (1e6, -7e5)
+    jac = jacobian(z, problem)
+    b = 1e8 * rng.normal(size=n_equations(nodes))
+    ref = spla.spsolve(jac.tocsc(), b)
+    got = StructuredSolver(nodes, problem.rf).solve(z, b)
+    assert _relative_error(got, ref) <= 1e-8
+
+
+def test_structured_solver_reuse_gives_the_same_answer():
+    """The solver owns its work arrays: a second solve at another z must not see the first."""
+    rng = np.random.default_rng(5)
+    problem = _problem(25)
+    solver = StructuredSolver(25, problem.rf)
+    z1, z2 = _random_z(rng, 25), _random_z(rng, 25)
+    b = rng.normal(size=n_equations(25))
+    first = solver.solve(z2, b).copy()
+    solver.solve(z1, rng.normal(size=n_equations(25)))
+    np.testing.assert_array_equal(solver.solve(z2, b), first)
+    np.testing.assert_array_equal(StructuredSolver(25, problem.rf).solve(z2, b), first)
+
+
+@pytest.mark.parametrize("nodes", NODES)
+def test_costate_estimate_matches_dense_least_squares(nodes):
+    """f = P Lambda + q (Eq. 16) with P the costate columns of J and q = f(X, 0); the kernel's
+    Lambda must be the least-squares solution of P Lambda = -q. The normal equations square the
+    condition number, so the tolerance is cond(P)**2 * 5 eps ~ cond(P)**2 * 1e-15 (relative;
+    cond(P) is 3e2-3e3, measured errors 4e-13 to 2e-11)."""
+    rng = np.random.default_rng(6000 + nodes)
+    problem = _problem(nodes)
+    cols = costate_columns(nodes)
+    for _ in range(3):
+        z = _random_z(rng, nodes)
+        got = estimate_costates(z, problem)
+        z0 = z.copy()
+        z0[cols] = 0.0
+        q = residual(z0, problem)
+        p = jacobian(z, problem).toarray()[:, cols]
+        # f really is affine in Lambda with these P, q (Eq. 16):
+        np.testing.assert_allclose(residual(z, problem), p @ z[cols] + q, rtol=0.0, atol=1e-12)
+        ref, *_ = np.linalg.lstsq(p, -q, rcond=None)
+        cond = np.linalg.cond(p)
+        assert _relative_error(got[cols], ref) <= max(cond**2 * 1e-15, 1e-12)
+        # the states are untouched
+        keep = np.setdiff1d(np.arange(z.size), cols)
+        np.testing.assert_array_equal(got[keep], z[keep])
+        # optimality of the least squares: the residual is orthogonal to range(P)
+        r = p @ got[cols] + q
+        assert np.linalg.norm(p.T @ r) <= 1e-9 * np.linalg.norm(p) * np.linalg.norm(q)
+
+
+def test_costate_estimate_recovers_consistent_costates():
+    """If some Lambda makes every costate row vanish (states of an exact discrete solution),
+    the least-squares estimate is that Lambda. Built by choosing Lambda and integrating the
+    trapezoidal recursions for lam2, lam1 and then kappa."""
+    nodes = 25
+    problem = _problem(nodes)
+    h = problem.rf / nodes
+    rng = np.random.default_rng(7)
+    z = _random_z(rng, nodes)
+    zn, glob = split(z, nodes)
+    lam3, lam4 = glob
+    s = lam3 * np.sin(zn[:, PSI]) - lam4 * np.cos(zn[:, PSI])
+    for k in range(nodes):
+        zn[k + 1, LAM2] = zn[k, LAM2] + 0.5 * h * (s[k] + s[k + 1])
+        zn[k + 1, LAM1] = zn[k, LAM1] - 0.5 * h * (zn[k, LAM2] + zn[k + 1, LAM2])
+        zn[k + 1, KAPPA] = zn[k, KAPPA] - 0.5 * h * (zn[k, LAM1] + zn[k + 1, LAM1])
+    cols = costate_columns(nodes)
+    assert np.abs(residual(z, problem)[_costate_rows(nodes)]).max() < 1e-12
+    wrong = z.copy()
+    wrong[cols] = rng.normal(size=cols.size)
+    got = estimate_costates(wrong, problem)
+    np.testing.assert_allclose(got[cols], z[cols], rtol=1e-9, atol=1e-9)
+
+
+def _costate_rows(nodes: int) -> np.ndarray:
+    """Rows of f in which some costate appears (kappa, lam1, lam2 interval equations)."""
+    k = np.arange(nodes)
+    base = 4 + NODE_VARS * k
+    return np.sort(np.concatenate((base + KAPPA, base + LAM1, base + LAM2)))
+
+
+@pytest.mark.parametrize("nodes", NODES)
+def test_trapezoid_weights_integrate_linear_exactly(nodes):
+    h = 2.0 / nodes
+    w = trapezoid_weights(nodes, h)
+    r = np.linspace(0.0, 2.0, nodes + 1)
+    assert w.sum() == pytest.approx(2.0, rel=1e-14)
+    assert w @ (3.0 * r + 1.0) == pytest.approx(8.0, rel=1e-14)
