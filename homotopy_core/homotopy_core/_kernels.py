@@ -8,8 +8,9 @@ the constant costates and the recovery of (x, y) in a single call with no alloca
 Compilation happens once per machine (``cache=True``); :func:`homotopy_core.warm_up`
 triggers it before the first real solve.
 
-Band storage is LAPACK's: ``A[i, j]`` lives at ``ab[kl + ku + i - j, j]``, with ``kl``
-extra rows on top for the fill-in of row interchanges.
+Band storage is LAPACK's, transposed so that each column's band is contiguous:
+``A[i, j]`` lives at ``ab[j, kl + ku + i - j]`` (LAPACK: ``ab[kl + ku + i - j, j]``), with
+``kl`` extra entries for the fill-in of row interchanges.
 """
 
 from __future__ import annotations
@@ -38,16 +39,17 @@ SCHUR_RCOND = 1e-13
 @numba.njit(cache=True)
 def band_lu(ab: np.ndarray, kl: int, ku: int, piv: np.ndarray) -> int:
     """In-place banded LU with partial pivoting (LAPACK dgbtf2). Returns 0 or 1 + column."""
-    n = ab.shape[1]
+    n = ab.shape[0]
     kv = kl + ku
     ju = 0
     for j in range(n):
         km = min(kl, n - 1 - j)
+        col = ab[j]
         jp = 0
-        big = abs(ab[kv, j])
+        big = abs(col[kv])
         for r in range(1, km + 1):
-            if abs(ab[kv + r, j]) > big:
-                big = abs(ab[kv + r, j])
+            if abs(col[kv + r]) > big:
+                big = abs(col[kv + r])
                 jp = r
         piv[j] = j + jp
         if big == 0.0 or not np.isfinite(big):
@@ -55,51 +57,56 @@ def band_lu(ab: np.ndarray, kl: int, ku: int, piv: np.ndarray) -> int:
         ju = max(ju, min(j + ku + jp, n - 1))
         if jp != 0:
             for c in range(j, ju + 1):
-                t = ab[kv + jp + j - c, c]
-                ab[kv + jp + j - c, c] = ab[kv + j - c, c]
-                ab[kv + j - c, c] = t
-        inv = 1.0 / ab[kv, j]
+                t = ab[c, kv + jp + j - c]
+                ab[c, kv + jp + j - c] = ab[c, kv + j - c]
+                ab[c, kv + j - c] = t
+        inv = 1.0 / col[kv]
         for r in range(1, km + 1):
-            ab[kv + r, j] *= inv
+            col[kv + r] *= inv
         for c in range(j + 1, ju + 1):
-            a_jc = ab[kv + j - c, c]
+            a_jc = ab[c, kv + j - c]
             if a_jc != 0.0:
                 for r in range(1, km + 1):
-                    ab[kv + j + r - c, c] -= ab[kv + r, j] * a_jc
+                    ab[c, kv + j + r - c] -= col[kv + r] * a_jc
     return 0
 
 
 @numba.njit(cache=True)
 def band_lu_solve(ab: np.ndarray, kl: int, ku: int, piv: np.ndarray, rhs: np.ndarray) -> None:
     """Solve with the factors of :func:`band_lu` (LAPACK dgbtrs), rhs shape (n, nrhs), in place."""
-    n = ab.shape[1]
+    n = ab.shape[0]
     kv = kl + ku
+    nrhs = rhs.shape[1]
     for j in range(n):
         p = piv[j]
-        km = min(kl, n - 1 - j)
-        for q in range(rhs.shape[1]):
-            if p != j:
+        if p != j:
+            for q in range(nrhs):
                 t = rhs[p, q]
                 rhs[p, q] = rhs[j, q]
                 rhs[j, q] = t
-            for r in range(1, km + 1):
-                rhs[j + r, q] -= ab[kv + r, j] * rhs[j, q]
+        for r in range(1, min(kl, n - 1 - j) + 1):
+            lv = ab[j, kv + r]
+            for q in range(nrhs):
+                rhs[j + r, q] -= lv * rhs[j, q]
     for j in range(n - 1, -1, -1):
-        for q in range(rhs.shape[1]):
-            rhs[j, q] /= ab[kv, j]
-            for i in range(max(0, j - kv), j):
-                rhs[i, q] -= ab[kv + i - j, j] * rhs[j, q]
+        inv = 1.0 / ab[j, kv]
+        for q in range(nrhs):
+            rhs[j, q] *= inv
+        for i in range(max(0, j - kv), j):
+            uv = ab[j, kv + i - j]
+            for q in range(nrhs):
+                rhs[i, q] -= uv * rhs[j, q]
 
 
 @numba.njit(cache=True)
 def _put(ab: np.ndarray, i: int, j: int, v: float) -> None:
-    ab[_KV + i - j, j] = v
+    ab[j, _KV + i - j] = v
 
 
 @numba.njit(cache=True)
-def _fill(psi, lam3, lam4, b, h, ab, rhs) -> None:  # noqa: ANN001 (numba signature)
+def _fill(sin_psi, cos_psi, lam3, lam4, b, h, ab, rhs) -> None:  # noqa: ANN001 (numba signature)
     """Band of the reduced (kappa, psi, lam1, lam2) system and its three right-hand sides."""
-    n = psi.shape[0] - 1
+    n = sin_psi.shape[0] - 1
     m = 4 * (n + 1)
     ab[:, :] = 0.0
     rhs[:, :] = 0.0
@@ -116,8 +123,8 @@ def _fill(psi, lam3, lam4, b, h, ab, rhs) -> None:  # noqa: ANN001 (numba signat
     for k in range(n):
         r = 2 + 4 * k
         c = 4 * k
-        ck = lam3 * np.cos(psi[k]) + lam4 * np.sin(psi[k])
-        ck1 = lam3 * np.cos(psi[k + 1]) + lam4 * np.sin(psi[k + 1])
+        ck = lam3 * cos_psi[k] + lam4 * sin_psi[k]
+        ck1 = lam3 * cos_psi[k + 1] + lam4 * sin_psi[k + 1]
         # psi equation: psi_{k+1} - psi_k - h/2 (kappa_k + kappa_{k+1})
         _put(ab, r, c + 1, -1.0)
         _put(ab, r, c, -hh)
@@ -143,8 +150,8 @@ def _fill(psi, lam3, lam4, b, h, ab, rhs) -> None:  # noqa: ANN001 (numba signat
         rhs[r + 1, 0] = b[f + _KAPPA]
         rhs[r + 2, 0] = b[f + _LAM2]
         rhs[r + 3, 0] = b[f + _LAM1]
-        rhs[r + 2, 1] = -hh * (np.sin(psi[k]) + np.sin(psi[k + 1]))
-        rhs[r + 2, 2] = hh * (np.cos(psi[k]) + np.cos(psi[k + 1]))
+        rhs[r + 2, 1] = -hh * (sin_psi[k] + sin_psi[k + 1])
+        rhs[r + 2, 2] = hh * (cos_psi[k] + cos_psi[k + 1])
 
 
 @numba.njit(cache=True)
@@ -161,7 +168,7 @@ def structured_solve(psi, lam3, lam4, b, h, ab, rhs, piv, out) -> int:  # noqa: 
     h : float
         Interval length rF / N.
     ab, rhs, piv : ndarray
-        Work arrays, shapes (10, 4 (N + 1)), (4 (N + 1), 3), (4 (N + 1),).
+        Work arrays, shapes (4 (N + 1), 10), (4 (N + 1), 3), (4 (N + 1),).
     out : ndarray, shape (6 (N + 1) + 2,)
         Receives dz.
 
@@ -171,7 +178,9 @@ def structured_solve(psi, lam3, lam4, b, h, ab, rhs, piv, out) -> int:  # noqa: 
         0 on success, 1 for a singular band, 2 for a singular Schur complement.
     """
     n = psi.shape[0] - 1
-    _fill(psi, lam3, lam4, b, h, ab, rhs)
+    sin_psi = np.sin(psi)
+    cos_psi = np.cos(psi)
+    _fill(sin_psi, cos_psi, lam3, lam4, b, h, ab, rhs)
     if band_lu(ab, BAND, BAND, piv) != 0:
         return 1
     band_lu_solve(ab, BAND, BAND, piv, rhs)
@@ -186,8 +195,8 @@ def structured_solve(psi, lam3, lam4, b, h, ab, rhs, piv, out) -> int:  # noqa: 
     cy00 = cy01 = cy10 = cy11 = 0.0
     for j in range(n + 1):
         w = h if 0 < j < n else 0.5 * h
-        s = w * np.sin(psi[j])
-        c = -w * np.cos(psi[j])
+        s = w * sin_psi[j]
+        c = -w * cos_psi[j]
         row = 4 * j + 1
         cw0 += s * rhs[row, 0]
         cw1 += c * rhs[row, 0]
@@ -203,14 +212,14 @@ def structured_solve(psi, lam3, lam4, b, h, ab, rhs, piv, out) -> int:  # noqa: 
     g1 = cw1 - dy
     dlam3 = (cy11 * g0 - cy01 * g1) / det
     dlam4 = (cy00 * g1 - cy10 * g0) / det
-    _assemble(psi, b, h, rhs, dlam3, dlam4, out)
+    _assemble(sin_psi, cos_psi, b, h, rhs, dlam3, dlam4, out)
     return 0
 
 
 @numba.njit(cache=True)
-def _assemble(psi, b, h, rhs, dlam3, dlam4, out) -> None:  # noqa: ANN001
+def _assemble(sin_psi, cos_psi, b, h, rhs, dlam3, dlam4, out) -> None:  # noqa: ANN001
     """dz from the reduced solution; dx, dy by the cumulative trapezoidal sums."""
-    n = psi.shape[0] - 1
+    n = sin_psi.shape[0] - 1
     hh = 0.5 * h
     for j in range(n + 1):
         o = _NODE_VARS * j
@@ -223,8 +232,8 @@ def _assemble(psi, b, h, rhs, dlam3, dlam4, out) -> None:  # noqa: ANN001
         o, o1 = _NODE_VARS * k, _NODE_VARS * (k + 1)
         dp0, dp1 = out[o + _PSI], out[o1 + _PSI]
         f = _N_BC + _NODE_VARS * k
-        out[o1 + _X] = out[o + _X] + b[f + _X] - hh * (np.sin(psi[k]) * dp0 + np.sin(psi[k + 1]) * dp1)
-        out[o1 + _Y] = out[o + _Y] + b[f + _Y] + hh * (np.cos(psi[k]) * dp0 + np.cos(psi[k + 1]) * dp1)
+        out[o1 + _X] = out[o + _X] + b[f + _X] - hh * (sin_psi[k] * dp0 + sin_psi[k + 1] * dp1)
+        out[o1 + _Y] = out[o + _Y] + b[f + _Y] + hh * (cos_psi[k] * dp0 + cos_psi[k + 1] * dp1)
     out[_NODE_VARS * (n + 1)] = dlam3
     out[_NODE_VARS * (n + 1) + 1] = dlam4
 
@@ -250,7 +259,7 @@ def costate_least_squares(psi, kappa, h, ab, rhs, piv, out) -> int:  # noqa: ANN
     psi, kappa : ndarray, shape (N + 1,)
     h : float
     ab, rhs, piv : ndarray
-        Work arrays, shapes (10, 2 (N + 1)), (2 (N + 1), 3), (2 (N + 1),).
+        Work arrays, shapes (2 (N + 1), 10), (2 (N + 1), 3), (2 (N + 1),).
     out : ndarray, shape (2 (N + 1) + 2,)
         Receives (a, g).
 
@@ -280,7 +289,7 @@ def costate_least_squares(psi, kappa, h, ab, rhs, piv, out) -> int:  # noqa: ANN
             for j in range(6):
                 v = g[0, i] * g[0, j] + g[1, i] * g[1, j] + g[2, i] * g[2, j]
                 if i < 4 and j < 4:
-                    ab[_KV + (base + i) - (base + j), base + j] += v
+                    ab[base + j, _KV + i - j] += v
                 elif i < 4:
                     m_ag[base + i, j - 4] += v
                 elif j >= 4:

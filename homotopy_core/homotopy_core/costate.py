@@ -57,7 +57,7 @@ def estimate_costates(z: np.ndarray, problem: ApproachProblem) -> np.ndarray:
         np.ascontiguousarray(zn[:, PSI]),
         np.ascontiguousarray(zn[:, KAPPA]),
         problem.rf / n,
-        np.empty((_kernels.LDAB, m)),
+        np.empty((m, _kernels.LDAB)),
         np.empty((m, 3)),
         np.empty(m, dtype=np.int64),
         lam,

@@ -140,7 +140,7 @@ class StructuredSolver:
         self.nodes = nodes
         self.h = rf / nodes
         m = 4 * (nodes + 1)
-        self._ab = np.empty((_kernels.LDAB, m))
+        self._ab = np.empty((m, _kernels.LDAB))
         self._rhs = np.empty((m, 3))
         self._piv = np.empty(m, dtype=np.int64)
 
