@@ -6,7 +6,8 @@ three right-hand sides at N = 100), and the seed's fixed-cost homotopy needs 82 
 These kernels do the fill, the banded LU with partial pivoting, the Schur complement of
 the constant costates and the recovery of (x, y) in a single call with no allocation.
 Compilation happens once per machine (``cache=True``); :func:`homotopy_core.warm_up`
-triggers it before the first real solve.
+triggers it before the first real solve. The kernels release the GIL (``nogil=True``),
+so a planning thread does not hold up the other threads of a ROS node.
 
 Band storage is LAPACK's, transposed so that each column's band is contiguous:
 ``A[i, j]`` lives at ``ab[j, kl + ku + i - j]`` (LAPACK: ``ab[kl + ku + i - j, j]``), with
@@ -36,7 +37,7 @@ SCHUR_RCOND = 1e-13
 """Relative size below which the 2 x 2 Schur complement is treated as singular."""
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, nogil=True)
 def band_lu(ab: np.ndarray, kl: int, ku: int, piv: np.ndarray) -> int:
     """In-place banded LU with partial pivoting (LAPACK dgbtf2). Returns 0 or 1 + column."""
     n = ab.shape[0]
@@ -71,7 +72,7 @@ def band_lu(ab: np.ndarray, kl: int, ku: int, piv: np.ndarray) -> int:
     return 0
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, nogil=True)
 def band_lu_solve(ab: np.ndarray, kl: int, ku: int, piv: np.ndarray, rhs: np.ndarray) -> None:
     """Solve with the factors of :func:`band_lu` (LAPACK dgbtrs), rhs shape (n, nrhs), in place."""
     n = ab.shape[0]
@@ -98,12 +99,12 @@ def band_lu_solve(ab: np.ndarray, kl: int, ku: int, piv: np.ndarray, rhs: np.nda
                 rhs[i, q] -= uv * rhs[j, q]
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, nogil=True)
 def _put(ab: np.ndarray, i: int, j: int, v: float) -> None:
     ab[j, _KV + i - j] = v
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, nogil=True)
 def _fill(sin_psi, cos_psi, lam3, lam4, b, h, ab, rhs) -> None:  # noqa: ANN001 (numba signature)
     """Band of the reduced (kappa, psi, lam1, lam2) system and its three right-hand sides."""
     n = sin_psi.shape[0] - 1
@@ -154,7 +155,7 @@ def _fill(sin_psi, cos_psi, lam3, lam4, b, h, ab, rhs) -> None:  # noqa: ANN001 
         rhs[r + 2, 2] = hh * (cos_psi[k] + cos_psi[k + 1])
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, nogil=True)
 def structured_solve(psi, lam3, lam4, b, h, ab, rhs, piv, out) -> int:  # noqa: ANN001
     """Solve J(z) dz = b for the approach Jacobian; see discretisation's module docstring.
 
@@ -216,7 +217,7 @@ def structured_solve(psi, lam3, lam4, b, h, ab, rhs, piv, out) -> int:  # noqa: 
     return 0
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, nogil=True)
 def _assemble(sin_psi, cos_psi, b, h, rhs, dlam3, dlam4, out) -> None:  # noqa: ANN001
     """dz from the reduced solution; dx, dy by the cumulative trapezoidal sums."""
     n = sin_psi.shape[0] - 1
@@ -238,7 +239,7 @@ def _assemble(sin_psi, cos_psi, b, h, rhs, dlam3, dlam4, out) -> None:  # noqa: 
     out[_NODE_VARS * (n + 1) + 1] = dlam4
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, nogil=True)
 def costate_least_squares(psi, kappa, h, ab, rhs, piv, out) -> int:  # noqa: ANN001
     """Least-squares costates for given states (seed Eq. 16-17), via normal equations.
 
