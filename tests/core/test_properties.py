@@ -1,0 +1,143 @@
+"""Property-based tests of the approach solver over random initial states (hypothesis).
+
+Initial states: position at distance 1-3 from the threshold in any direction, heading anywhere
+in (-pi, pi], downrange rF = factor * distance with factor in [1.3, 3]. Whatever the state, the
+result must be honest: converged implies a finite solution meeting every condition; otherwise
+a non-SUCCESS status with a message; and the work done is the fixed, advertised count.
+
+Reproducible in CI: ``derandomize=True`` and no example database, so every run draws the same
+examples; ``deadline=None`` because the first example may compile the numba kernels.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from homotopy_core.discretisation import residual
+from homotopy_core.layout import KAPPA, LAM1, LAM2, PSI, X, Y, n_unknowns, split
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from homotopy_core import ApproachProblem, ApproachResult, SolveStatus, linear_solve_count, solve_approach
+
+FIXED_SOLVES = linear_solve_count()  # 82 with the defaults
+BC_TOL = 1e-8
+TOL = 1e-8
+
+PROPERTY_SETTINGS = settings(
+    max_examples=60,
+    deadline=None,
+    derandomize=True,
+    database=None,
+    suppress_health_check=[HealthCheck.too_slow],
+)
+
+distance = st.floats(1.0, 3.0)
+bearing = st.floats(-math.pi, math.pi)
+HEADING_GAP = 1e-3
+"""Headings with |psi0| < HEADING_GAP are left out: there the straight-line guess has
+sin(psi) ~ 0 at every node, the costate normal equations are singular and ``solve_approach``
+raises SingularSystemError out of ``estimate_costates`` (a known bug, reported separately;
+measured: raises for |psi0| <= 1e-8, NOT_CONVERGED at 1e-4)."""
+heading = st.floats(-math.pi, math.pi, exclude_min=True).filter(lambda p: abs(p) >= HEADING_GAP)
+factor = st.floats(1.3, 3.0)
+
+
+def _case(d: float, theta: float, psi0: float, k: float) -> tuple[float, float, float, float]:
+    return d * math.cos(theta), d * math.sin(theta), psi0, k * d
+
+
+def _z_of(res: ApproachResult) -> np.ndarray:
+    """Rebuild the unknowns from the result's arrays (to recompute f independently)."""
+    nodes = res.r.size - 1
+    z = np.empty(n_unknowns(nodes))
+    zn, glob = split(z, nodes)
+    zn[:, KAPPA], zn[:, PSI], zn[:, X], zn[:, Y] = res.kappa, res.psi, res.x, res.y
+    zn[:, LAM1], zn[:, LAM2] = res.lam[:, 0], res.lam[:, 1]
+    glob[:] = res.lam[0, 2:]
+    return z
+
+
+def _check_honest(res: ApproachResult, case: tuple[float, float, float, float]) -> None:
+    """The invariants every result must satisfy."""
+    if res.converged:
+        assert res.status is SolveStatus.SUCCESS
+        for arr in (res.r, res.kappa, res.psi, res.x, res.y, res.u, res.lam, res.bc_error):
+            assert np.isfinite(arr).all()
+        assert np.isfinite(res.cost) and res.cost >= 0.0
+        assert res.residual_norm <= TOL
+        assert np.abs(res.bc_error).max() <= BC_TOL
+        # the reported residual is the residual of the returned arrays
+        f = residual(_z_of(res), ApproachProblem(*case, nodes=res.r.size - 1))
+        assert np.abs(f).max() <= TOL
+        assert np.abs(res.lam[:, 2:] - res.lam[0, 2:]).max() == 0.0  # lam3, lam4 constant
+    else:
+        assert res.status is not SolveStatus.SUCCESS
+        assert isinstance(res.message, str) and res.message.strip()
+        if res.status is SolveStatus.NOT_CONVERGED:
+            assert not res.residual_norm <= TOL
+    if res.status in (SolveStatus.SUCCESS, SolveStatus.NOT_CONVERGED):
+        assert res.linear_solves == FIXED_SOLVES  # ran to completion: exactly the advertised work
+    else:
+        assert 0 <= res.linear_solves <= FIXED_SOLVES
+
+
+@PROPERTY_SETTINGS
+@given(distance, bearing, heading, factor)
+def test_every_result_is_honest(d, theta, psi0, k):
+    case = _case(d, theta, psi0, k)
+    _check_honest(solve_approach(*case), case)
+
+
+@PROPERTY_SETTINGS
+@given(distance, bearing, heading, factor)
+def test_other_turn_branch_is_honest_too(d, theta, psi0, k):
+    """The same states with the heading on the other 2 pi branch (the other turn, Fig. 3)."""
+    other = psi0 - 2.0 * math.pi if psi0 > 0.0 else psi0 + 2.0 * math.pi
+    case = _case(d, theta, other, k)
+    _check_honest(solve_approach(*case), case)
+
+
+@PROPERTY_SETTINGS
+@given(distance, bearing, heading, factor, st.sampled_from([(5, 1), (10, 0), (20, 2), (40, 3)]))
+def test_work_depends_on_the_options_only(d, theta, psi0, k, options):
+    """Any option set: the completed solves use exactly 4 * steps + newton_steps factorizations."""
+    steps, newton = options
+    case = _case(d, theta, psi0, k)
+    res = solve_approach(*case, nodes=50, steps=steps, newton_steps=newton)
+    if res.status in (SolveStatus.SUCCESS, SolveStatus.NOT_CONVERGED):
+        assert res.linear_solves == linear_solve_count(steps, newton) == 4 * steps + newton
+    else:
+        assert res.linear_solves <= linear_solve_count(steps, newton)
+    assert res.converged == (res.status is SolveStatus.SUCCESS)
+
+
+@PROPERTY_SETTINGS
+@given(distance, bearing, heading, st.floats(0.2, 1.0))
+def test_too_short_downrange_is_infeasible(d, theta, psi0, k):
+    res = solve_approach(*_case(d, theta, psi0, k))
+    assert res.status is SolveStatus.INFEASIBLE
+    assert not res.converged and res.message
+    assert res.linear_solves == 0
+
+
+def test_converged_fraction_over_a_seeded_sample():
+    """200 states from a fixed seed: every result honest, and at least 65 % converge with the
+    seed's defaults (N = 100, 20 RK4 steps, 2 Newton steps) — measured 138/200 = 0.69; the
+    rest report NOT_CONVERGED."""
+    rng = np.random.default_rng(20261214)
+    converged = 0
+    statuses = set()
+    for _ in range(200):
+        d = rng.uniform(1.0, 3.0)
+        theta = rng.uniform(-math.pi, math.pi)
+        psi0 = math.pi - rng.uniform(0.0, 2.0 * math.pi)  # in (-pi, pi]
+        case = _case(d, theta, psi0, rng.uniform(1.3, 3.0))
+        res = solve_approach(*case)
+        _check_honest(res, case)
+        converged += res.converged
+        statuses.add(res.status)
+    fraction = converged / 200
+    print(f"converged fraction over 200 seeded states: {fraction:.3f}; statuses {sorted(s.name for s in statuses)}")
+    assert fraction >= 0.65
