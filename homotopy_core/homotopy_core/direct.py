@@ -87,9 +87,13 @@ class DirectOptions:
     step1_steps : int
         Fixed RK4 steps of STEP-1 over alpha in [0, 1].
     dalpha : float
-        Largest STEP-2 step (seed: 0.02). STEP-2 takes ``ceil(1 / dalpha)`` steps: steps of
-        ``dalpha`` while the fold is far, then each step covers :data:`APPROACH_RATIO` of the
-        predicted distance to it, so the whole budget sharpens the fold estimate.
+        Largest STEP-2 step (seed: 0.02). STEP-2 takes ``ceil(1 / dalpha) + approach_steps``
+        steps: steps of ``dalpha`` while the fold is far, then steps covering at most
+        :data:`APPROACH_RATIO` of the predicted distance to it, so the whole budget sharpens
+        the fold estimate.
+    approach_steps : int
+        STEP-2 steps beyond those needed to cross [0, 1] at ``dalpha``: the least number of
+        steps left for the approach, even when the fold lies close to alpha = 1.
     corrector_steps : int
         Gauss-Newton minimum-norm corrections ``eta -= A^T (A A^T)^-1 r``, applied to f_D
         after STEP-1 and to phi_D at the extrapolated optimum. Not in the seed (0 restores
@@ -98,6 +102,7 @@ class DirectOptions:
 
     step1_steps: int = 50
     dalpha: float = 0.02
+    approach_steps: int = 10
     corrector_steps: int = 2
 
     def __post_init__(self) -> None:
@@ -105,13 +110,15 @@ class DirectOptions:
             raise ValueError(f"step1_steps must be a positive integer, got {self.step1_steps!r}")
         if not (np.isfinite(self.dalpha) and 0.0 < self.dalpha <= 1.0):
             raise ValueError(f"dalpha must be in (0, 1], got {self.dalpha!r}")
+        if int(self.approach_steps) != self.approach_steps or self.approach_steps < 0:
+            raise ValueError(f"approach_steps must be a non-negative integer, got {self.approach_steps!r}")
         if int(self.corrector_steps) != self.corrector_steps or self.corrector_steps < 0:
             raise ValueError(f"corrector_steps must be a non-negative integer, got {self.corrector_steps!r}")
 
     @property
     def step2_steps(self) -> int:
-        """RK4 steps of STEP-2: ``ceil(1 / dalpha)``."""
-        return math.ceil(1.0 / self.dalpha - 1e-9)
+        """RK4 steps of STEP-2: ``ceil(1 / dalpha) + approach_steps``."""
+        return math.ceil(1.0 / self.dalpha - 1e-9) + self.approach_steps
 
     @property
     def linear_solves(self) -> int:
@@ -119,7 +126,10 @@ class DirectOptions:
 
         STEP-1: ``4 * step1_steps + corrector_steps``; STEP-2: ``4 * step2_steps + 1`` (the
         first stage of each step also gives the monitor, plus the monitor at the end);
-        projection of the optimum: ``corrector_steps``.
+        projection of the optimum: ``corrector_steps``. A rejected STEP-2 step costs the
+        same as an accepted one, except when a Gram matrix was not positive definite: the
+        stages after it are skipped, and the solve reports the smaller count it used. A
+        solve that fails in STEP-1 or the early stop of :data:`APPROACH_FLOOR` also uses less.
         """
         step1 = RK4_STAGES * self.step1_steps + self.corrector_steps
         step2 = RK4_STAGES * self.step2_steps + 1
@@ -377,6 +387,8 @@ def _step2(problem: DirectProblem, eta1: np.ndarray, j1: float, options: DirectO
     bound = math.inf
     for remaining in range(options.step2_steps, 0, -1):
         alpha = path.alphas[-1]
+        if alpha >= 1.0:
+            break
         fold = min(bound, _predicted_fold(path.monitor) if len(path.monitor) > 1 else math.inf)
         if fold - alpha < APPROACH_FLOOR:
             path.stop_reason = f"STEP-2 stopped {fold - alpha:.1e} before the predicted fold"
@@ -425,6 +437,9 @@ def _finish(problem: DirectProblem, eta1: np.ndarray, j1_step2: float, path: _St
         alpha = fold
         eta = _extrapolate_eta(tuple(path.alphas[-2:]), tuple(path.etas[-2:]), fold)
         status, message = SolveStatus.SUCCESS, f"fold of A A^T at alpha={fold:.6f}"
+    elif len(path.monitor) < 2:
+        alpha, eta = 0.0, eta1
+        status, message = SolveStatus.NOT_CONVERGED, "STEP-2 could not take a step: dalpha too large for this fold?"
     else:
         alpha, eta = path.alphas[-1], path.etas[-1]
         status = SolveStatus.NOT_CONVERGED
@@ -438,11 +453,13 @@ def _finish(problem: DirectProblem, eta1: np.ndarray, j1_step2: float, path: _St
         status, message = SolveStatus.NON_FINITE, "non-finite optimum"
     elif status is SolveStatus.SUCCESS and not constraint_norm <= CONSTRAINT_TOL:
         status, message = SolveStatus.NOT_CONVERGED, f"constraint norm {constraint_norm:.2e} above {CONSTRAINT_TOL:.0e}"
-    notes = [message, path.stop_reason, f"{path.rejected} STEP-2 step(s) rejected" if path.rejected else ""]
     j_eta1 = problem.cost(eta1)
+    cost, cost_on_path = problem.cost(eta), j_eta1 + (j1_step2 - j_eta1) * alpha
+    notes = [message, f"J = {cost:.8g} (on the path {cost_on_path:.8g})", path.stop_reason,
+             f"{path.rejected} STEP-2 step(s) rejected" if path.rejected else ""]
     return DirectResult(
         converged=status is SolveStatus.SUCCESS, status=status, message="; ".join(filter(None, notes)),
-        eta=eta, alpha=alpha, cost=problem.cost(eta), cost_on_path=j_eta1 + (j1_step2 - j_eta1) * alpha,
+        eta=eta, alpha=alpha, cost=cost, cost_on_path=cost_on_path,
         constraint_norm=constraint_norm, linear_solves=counter.factorizations, eta_step1=eta1,
         monitor=np.array(path.monitor),
     )
@@ -480,8 +497,11 @@ def solve_direct(
     """
     options = options or DirectOptions()
     counter = _Counter()
-    eta0 = np.asarray(eta0, dtype=float)
-    reason = _invalid_input(problem, eta0, float(j1_step1), float(j1_step2))
+    try:
+        eta0, j1_step1, j1_step2 = np.asarray(eta0, dtype=float), float(j1_step1), float(j1_step2)
+    except (TypeError, ValueError):
+        return _failure(SolveStatus.INVALID_INPUT, "eta0, j1_step1 and j1_step2 must be numeric", np.empty(0), 0.0, counter)
+    reason = _invalid_input(problem, eta0, j1_step1, j1_step2)
     if reason:
         return _failure(SolveStatus.INVALID_INPUT, reason, eta0, 0.0, counter)
     try:

@@ -116,7 +116,7 @@ def test_launch_json(capsys) -> None:
     assert record["alpha"] == pytest.approx(0.682, abs=1e-3)
     assert record["analytic_cost"] == pytest.approx(j_star)
     assert abs(record["cost_error"]) < 3e-5 and record["cost"] == pytest.approx(record["cost_on_path"], abs=2e-6)
-    assert record["linear_solves"] == 405 and record["constraint_norm"] <= 1e-8
+    assert record["linear_solves"] == 445 and record["constraint_norm"] <= 1e-8
     assert len(record["trajectory"]["theta"]) == 51
 
 

@@ -1,9 +1,11 @@
 """Direct homotopy method (seed section 5) on the launch problem and on a toy problem.
 
-Measured (trapezoidal rule, STEP-1 J1 = 0.8, STEP-2 J1 = 1.0, dalpha = 0.02, 2 corrector
-steps): singular alpha 0.682085 (N=50) and 0.682178 (N=100), against the continuous
-(J* - 0.8) / 0.2 = 0.682216; cost vx(1) - J* = -2.5e-5 (N=50) and -6.2e-6 (N=100), the
-trapezoidal rule's O(h**2). The seed reports alpha = 0.686 and J = 0.937.
+Measured (trapezoidal rule, STEP-1 J1 = 0.8, STEP-2 J1 = 1.0, dalpha = 0.02, 10 approach
+steps, 2 corrector steps, 445 Cholesky factorizations): singular alpha 0.682089 (N=50)
+and 0.682182 (N=100), against the continuous (J* - 0.8) / 0.2 = 0.682216 with
+J* = 0.9364431; cost vx(1) - J* = -2.48e-5 (N=50) and -6.25e-6 (N=100), the trapezoidal
+rule's O(h**2); |J(eta*) - J on the path| = 4.4e-7. The seed reports alpha = 0.686 and
+J = 0.937.
 """
 
 from __future__ import annotations
@@ -21,6 +23,8 @@ from homotopy_core.launch import (
     solve_launch,
 )
 from homotopy_core.result import SolveStatus
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 FD_STEP = 1e-7
 C_STAR, J_STAR = linear_tangent_optimum()
@@ -122,6 +126,16 @@ def test_step2_finds_the_linear_tangent_optimum(nodes: int) -> None:
     assert np.max(np.abs(theta_error)) < 5e-4
 
 
+def test_single_full_step_still_reaches_the_fold() -> None:
+    """dalpha = 1: the first step is rejected, the approach budget (10 steps) finds the fold.
+
+    Measured vx(1) - J* = -3.8e-5, against -2.5e-5 with dalpha = 0.02.
+    """
+    result = solve_launch(nodes=50, dalpha=1.0)
+    assert result.converged and "rejected" in result.message
+    assert abs(result.cost - J_STAR) < 5e-5
+
+
 def test_discretisation_error_is_second_order() -> None:
     errors = [J_STAR - solve_launch(nodes=nodes).cost for nodes in (25, 50, 100)]
     ratios = np.array(errors[:-1]) / np.array(errors[1:])
@@ -154,7 +168,28 @@ def test_linear_solves_fixed_by_the_options(j1_step1: float, j1_step2: float) ->
     result = solve_launch(nodes=30, j1_step1=j1_step1, j1_step2=j1_step2)
     assert result.converged
     assert abs(result.cost - J_STAR) < 1e-4
-    assert result.linear_solves == DirectOptions().linear_solves == 4 * 50 + 2 + 4 * 50 + 1 + 2
+    assert result.linear_solves == DirectOptions().linear_solves == 4 * 50 + 2 + 4 * (50 + 10) + 1 + 2
+
+
+@settings(max_examples=25, deadline=None)
+@given(
+    j1_step1=st.floats(0.3, 0.935),
+    j1_step2=st.floats(0.94, 5.0),
+    altitude=st.floats(0.05, 0.3),
+)
+def test_targets_either_side_of_the_optimum_converge(j1_step1: float, j1_step2: float, altitude: float) -> None:
+    """Any targets bracketing the optimum reach it at the same cost, or are flagged."""
+    _, j_star = linear_tangent_optimum(altitude)
+    result = solve_launch(nodes=20, j1_step1=j1_step1, j1_step2=j1_step2, altitude=altitude)
+    if j1_step1 >= j_star or j1_step2 <= j_star:
+        assert not result.converged
+        return
+    if result.converged:
+        assert result.constraint_norm <= 1e-8 and np.all(np.isfinite(result.theta))
+        assert abs(result.cost - j_star) < 5e-4  # N = 20 discretisation error: 1.6e-4 at altitude 0.2
+        assert result.linear_solves == DirectOptions().linear_solves
+    else:
+        assert result.status is not SolveStatus.SUCCESS and result.message
 
 
 @pytest.mark.parametrize(
@@ -163,6 +198,7 @@ def test_linear_solves_fixed_by_the_options(j1_step1: float, j1_step2: float) ->
         ({"j1_step2": 0.7}, SolveStatus.INVALID_INPUT),
         ({"j1_step2": 0.8}, SolveStatus.INVALID_INPUT),
         ({"j1_step1": math.nan}, SolveStatus.INVALID_INPUT),
+        ({"j1_step1": None}, SolveStatus.INVALID_INPUT),
         ({"j1_step2": math.inf}, SolveStatus.INVALID_INPUT),
         ({"nodes": 0}, SolveStatus.INVALID_INPUT),
         ({"nodes": math.nan}, SolveStatus.INVALID_INPUT),
@@ -172,6 +208,8 @@ def test_linear_solves_fixed_by_the_options(j1_step1: float, j1_step2: float) ->
         ({"altitude": 0.6}, SolveStatus.INVALID_INPUT),
         ({"j1_step2": 0.9}, SolveStatus.NOT_CONVERGED),
         ({"j1_step1": -3.0}, SolveStatus.NOT_CONVERGED),
+        ({"altitude": 0.45}, SolveStatus.NOT_CONVERGED),
+        ({"nodes": 1}, SolveStatus.SINGULAR_JACOBIAN),
     ],
 )
 def test_bad_inputs_report_a_status(kwargs: dict, status: SolveStatus) -> None:
