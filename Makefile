@@ -14,11 +14,12 @@ ACTIVATE := source ros2_ws/activate
 PY_VERSION := $(shell $(if $(wildcard .venv/bin/python),.venv/bin/python,$(PYTHON)) -c 'import sys; print("%d%d" % sys.version_info[:2])')
 
 # setup re-runs when any of these change (or ros2_ws/install is gone); otherwise the
-# stamp makes it a no-op.
+# stamp makes it a no-op. Python modules of homotopy_core and homotopy_guidance are not
+# inputs: both are installed as links to the source (editable / --symlink-install).
 SETUP_INPUTS := ros2_ws/bootstrap.sh ros2_ws/fix_cmake_exports.py ros2_ws/lock.py \
 	ros2_ws/requirements.txt $(wildcard ros2_ws/constraints-py$(PY_VERSION).txt) \
-	homotopy_core/pyproject.toml \
-	$(shell find msg_defs homotopy_guidance -type f -not -path '*/__pycache__/*' 2>/dev/null)
+	homotopy_core/pyproject.toml $(shell find msg_defs -type f) \
+	$(shell find homotopy_guidance -type f -not -path 'homotopy_guidance/homotopy_guidance/*')
 STAMP := .venv/.setup-stamp
 
 setup: $(STAMP)
