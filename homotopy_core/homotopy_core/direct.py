@@ -377,9 +377,12 @@ def _step2(problem: DirectProblem, eta1: np.ndarray, j1: float, options: DirectO
     """STEP-2: Eq. 30 from eta1 towards the fold of A A^T in ``options.step2_steps`` steps.
 
     Step lengths follow :func:`_step_length` with the fold predicted by
-    :func:`_predicted_fold`. The path stops early when the predicted fold is closer than
-    :data:`APPROACH_FLOOR`, when a Gram matrix stops being positive definite, or when a
-    step leaves the path (:data:`PATH_TOL`): the step would cross the singularity.
+    :func:`_predicted_fold`. A step whose Gram matrix stops being positive definite, or
+    that leaves the path (:data:`PATH_TOL`), crossed the singularity: it is rejected (it
+    still uses its place in the budget) and the fold is known to lie before its end,
+    which caps the following steps. The path ends at alpha = 1 (no fold: j1_step2 is not
+    beyond the optimum) or early when the predicted fold is closer than
+    :data:`APPROACH_FLOOR`.
     """
     b = _f_direct(problem, eta1, j1)
     rhs = _Tangent(problem, b, counter)
