@@ -240,11 +240,15 @@ class Planner:
             return self._failed(
                 s, Status.INFEASIBLE, f"downrange {length:.0f} m is not longer than the distance {dist:.0f} m", t0
             )
-        candidates = self._solve_branches(xr / dist, yr / dist, psi_r, length / dist, dist, turn or self.cfg.turn,
-                                          previous)
+        try:
+            candidates = self._solve_branches(xr / dist, yr / dist, psi_r, length / dist, dist,
+                                              turn or self.cfg.turn, previous)
+        except (ArithmeticError, np.linalg.LinAlgError, ValueError) as exc:
+            # e.g. SingularSystemError from the costate estimate of a degenerate geometry
+            return self._failed(s, Status.NOT_CONVERGED, f"solver failed: {exc}", t0)
         return self._choose(s, candidates, length, dist, t0)
 
-    def _solve_branches(self, x0, y0, psi_r, rf, dist, turn, previous) -> list[hc.ApproachResult]:  # noqa: ANN001
+    def _solve_branches(self, x0, y0, psi_r, rf, dist, turn, previous) -> list[hc.ApproachResult]:
         """Solve the wanted turn branches; the branch of the plan in force warm-starts."""
         right, left = hc.turn_branches(psi_r)
         branches = {"right": [right], "left": [left], "auto": [right, left]}[turn]
@@ -252,13 +256,13 @@ class Planner:
         for psi0 in branches:
             problem = hc.ApproachProblem(x0, y0, psi0, rf, self.cfg.nodes)
             guess, scale = None, 1.0
-            if previous is not None and previous.ok and previous.result is not None:
-                if previous.turn_direction == int(np.sign(-psi0)):
-                    guess, scale = previous.result, previous.length / dist
+            if (previous is not None and previous.ok and previous.result is not None
+                    and previous.turn_direction == int(np.sign(-psi0))):
+                guess, scale = previous.result, previous.length / dist
             results.append(hc.solve(problem, self.options, guess=guess, guess_length_scale=scale))
         return results
 
-    def _choose(self, s: StateSample, results: list, length: float, dist: float, t0: float) -> Plan:  # noqa: ANN001
+    def _choose(self, s: StateSample, results: list, length: float, dist: float, t0: float) -> Plan:
         """Lowest-cost converged candidate within the bank and roll-rate limits."""
         plans = [self._to_plan(s, r, length, dist) for r in results]
         ok = [p for p in plans if p.ok]
@@ -355,6 +359,8 @@ class Guidance:
         self.last_attempt: Plan | None = None
         self.last_rejection = ""
         self.rejections = 0
+        self.latest_rejected = False
+        """Whether the most recently received sample was rejected (commands say INVALID_INPUT)."""
         self._planned_sample: StateSample | None = None
         self._planned_at = -math.inf
 
@@ -367,11 +373,29 @@ class Guidance:
             if not reason and s.stamp > now + self.future_tolerance:
                 reason = f"stamp {s.stamp:.3f} s is in the future (now {now:.3f} s)"
             if reason:
-                self.rejections += 1
-                self.last_rejection = reason
+                self._record_rejection(reason)
                 return reason
             self.latest, self.received_at = s, now
+            self.latest_rejected = False
             return ""
+
+    def reject(self, reason: str) -> str:
+        """Record a sample rejected before it became a StateSample (e.g. a zero quaternion)."""
+        with self._lock:
+            self._record_rejection(reason)
+        return reason
+
+    def _record_rejection(self, reason: str) -> None:
+        self.rejections += 1
+        self.last_rejection = reason
+        self.latest_rejected = True
+
+    def reconfigure(self, planner: Planner, replan_period: float, input_timeout: float) -> None:
+        """Use a new planner and timing from now on; the plan in force is kept."""
+        with self._lock:
+            self.planner = planner
+            self.replan_period = replan_period
+            self.input_timeout = input_timeout
 
     def due(self, now: float) -> StateSample | None:
         """The sample to plan from now, or None (fresh input and a reason to replan needed)."""
@@ -396,13 +420,21 @@ class Guidance:
         return p
 
     def command(self, now: float) -> Command:
-        """Bank command now: the plan's, or wings level when input is stale or no plan exists."""
+        """Bank command now: the plan's, or wings level when input is stale or no plan exists.
+
+        Status, by priority: STALE (wings level) when the input is older than input_timeout;
+        INVALID_INPUT when the latest received sample was rejected (still following the plan
+        in force, or wings level without one); NO_PLAN (wings level); the latest planning
+        attempt's failure status while following the plan in force; OK.
+        """
         with self._lock:
             s, plan, attempt = self.latest, self.plan_in_force, self.last_attempt
-            stale = self._stale(now)
+            stale, rejected, planner = self._stale(now), self.latest_rejected, self.planner
         if s is not None and stale:
             return Command(Status.STALE, 0.0, 0.0, math.nan)
-        c = self.planner.command(plan, s)
+        c = planner.command(plan, s)
+        if rejected:
+            return Command(Status.INVALID_INPUT, c.bank_angle, c.bank_rate, c.remaining_downrange, c.cross_track)
         if c.status is Status.OK and attempt is not None and not attempt.ok:
             return Command(attempt.status, c.bank_angle, c.bank_rate, c.remaining_downrange, c.cross_track)
         return c
