@@ -60,7 +60,7 @@ def spawn_ros(ros_env, tmp_path):
 
 
 @pytest.fixture(scope="session")
-def rclpy_context():
+def rclpy_context(ros_env):
     import rclpy  # an ImportError here fails the test: no silent skip without ROS
 
     context = rclpy.Context()
