@@ -25,6 +25,14 @@ from .problem import ApproachProblem
 from .result import STATUS_MESSAGES, ApproachResult, SolveStatus
 
 TWO_PI = 2.0 * math.pi
+HEADING_BUMP = 0.3
+"""Largest heading bump [rad] added to the straight-line guess when |psi0| is small.
+
+With psi = 0 at every node the Jacobian is singular (d cos psi / d psi = 0, so the
+x-quadrature row and the lam3 column vanish): the seed's guess cannot start a
+straight-in. The guess's heading gets ``b sin(pi r / rF)``, b = (HEADING_BUMP - |psi0|)
+toward the centreline (sign of -y0, + on it), and nothing once |psi0| >= HEADING_BUMP:
+continuous in psi0, and the seed's guess unchanged for the turns of its figures."""
 
 
 class TurnPair(NamedTuple):
@@ -39,6 +47,8 @@ class TurnPair(NamedTuple):
 def straight_line_guess(problem: ApproachProblem) -> np.ndarray:
     """The seed's initial guess: every state linear in r, costates zero.
 
+    For |psi0| < HEADING_BUMP the heading also gets a bump (see HEADING_BUMP).
+
     Returns
     -------
     ndarray, shape (6 (N + 1) + 2,)
@@ -46,7 +56,8 @@ def straight_line_guess(problem: ApproachProblem) -> np.ndarray:
     z = np.zeros(n_unknowns(problem.nodes))
     zn, _ = split(z, problem.nodes)
     s = np.linspace(1.0, 0.0, problem.nodes + 1)  # from the initial to the final value 0
-    zn[:, PSI] = problem.psi0 * s
+    bump = max(HEADING_BUMP - abs(problem.psi0), 0.0) * (-1.0 if problem.y0 > 0.0 else 1.0)
+    zn[:, PSI] = problem.psi0 * s + bump * np.sin(math.pi * s)
     zn[:, X] = problem.x0 * s
     zn[:, Y] = problem.y0 * s
     return z
@@ -222,7 +233,10 @@ def solve(
     if reason:
         return _failed(problem, SolveStatus.INFEASIBLE, reason)
     if guess is None:
-        z0 = estimate_costates(straight_line_guess(problem), problem)
+        try:
+            z0 = estimate_costates(straight_line_guess(problem), problem)
+        except SingularSystemError as exc:
+            return _failed(problem, SolveStatus.SINGULAR_JACOBIAN, str(exc))
         costate_solves = 1
     else:
         z0 = regrid_guess(guess, problem, guess_length_scale)
@@ -272,6 +286,8 @@ def turn_branches(psi0: float) -> tuple[float, float]:
     right = math.fmod(psi0, TWO_PI)
     if right < 0.0:
         right += TWO_PI
+    if right >= TWO_PI:  # -tiny + 2 pi rounds to 2 pi
+        right = 0.0
     return right, right - TWO_PI
 
 

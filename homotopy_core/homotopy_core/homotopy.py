@@ -12,6 +12,8 @@ factorizations, whatever the problem data: the computation time is known before 
 
 from __future__ import annotations
 
+import math
+import numbers
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -43,17 +45,23 @@ class HomotopyOptions:
     tol: float = 1e-8
 
     def __post_init__(self) -> None:
-        if int(self.steps) != self.steps or self.steps < 1:
-            raise ValueError(f"steps must be a positive integer, got {self.steps!r}")
-        if int(self.newton_steps) != self.newton_steps or self.newton_steps < 0:
-            raise ValueError(f"newton_steps must be a non-negative integer, got {self.newton_steps!r}")
-        if not (np.isfinite(self.tol) and self.tol > 0):
+        object.__setattr__(self, "steps", _whole(self.steps, "steps", 1))
+        object.__setattr__(self, "newton_steps", _whole(self.newton_steps, "newton_steps", 0))
+        if not (isinstance(self.tol, numbers.Real) and math.isfinite(self.tol) and self.tol > 0):
             raise ValueError(f"tol must be positive and finite, got {self.tol!r}")
 
     @property
     def linear_solves(self) -> int:
         """Jacobian factorizations of one solve: ``4 * steps + newton_steps``."""
         return RK4_STAGES * self.steps + self.newton_steps
+
+
+def _whole(value: object, name: str, least: int) -> int:
+    """``value`` as an int >= least (whole-number floats and numpy integers accepted)."""
+    ok = isinstance(value, numbers.Real) and not isinstance(value, bool) and math.isfinite(value)
+    if not ok or value != int(value) or value < least:
+        raise ValueError(f"{name} must be an integer >= {least}, got {value!r}")
+    return int(value)
 
 
 Rhs = Callable[[np.ndarray, float], np.ndarray]

@@ -16,6 +16,7 @@ turn onto the same final heading, seed Fig. 3).
 from __future__ import annotations
 
 import math
+import numbers
 from dataclasses import dataclass
 
 MIN_NODES = 4
@@ -44,6 +45,17 @@ class ApproachProblem:
     rf: float
     nodes: int = 100
 
+    def __post_init__(self) -> None:
+        # Accept numpy scalars and whole-number floats; anything else is left as given
+        # for invalid_reason() to report (a solve reports, it does not raise).
+        for name in ("x0", "y0", "psi0", "rf"):
+            v = getattr(self, name)
+            if isinstance(v, numbers.Real) and not isinstance(v, bool):
+                object.__setattr__(self, name, float(v))
+        n = self.nodes
+        if isinstance(n, numbers.Real) and not isinstance(n, bool) and math.isfinite(n) and n == int(n):
+            object.__setattr__(self, "nodes", int(n))
+
     @property
     def distance(self) -> float:
         """Straight-line distance from the initial position to the threshold."""
@@ -52,9 +64,9 @@ class ApproachProblem:
     def invalid_reason(self) -> str:
         """Why the data are outside the domain of the method, or '' if they are fine."""
         values = (self.x0, self.y0, self.psi0, self.rf)
-        if not all(isinstance(v, (int, float)) and math.isfinite(v) for v in values):
-            return f"non-finite problem data {values}"
-        if int(self.nodes) != self.nodes or self.nodes < MIN_NODES:
+        if not all(isinstance(v, float) and math.isfinite(v) for v in values):
+            return f"non-finite or non-numeric problem data {values}"
+        if not isinstance(self.nodes, int) or self.nodes < MIN_NODES:
             return f"nodes must be an integer >= {MIN_NODES}, got {self.nodes!r}"
         if self.rf <= 0.0:
             return f"downrange must be positive, got {self.rf}"

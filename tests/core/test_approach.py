@@ -334,3 +334,28 @@ def test_linear_solve_count_is_known_before_solving():
     assert linear_solve_count() == 82
     assert linear_solve_count(10, 0) == 40
     assert linear_solve_count(20, 2) == HomotopyOptions().linear_solves
+
+
+def test_numpy_scalars_and_whole_floats_are_accepted() -> None:
+    ref = solve_approach(-1.0, -0.5, 3 * math.pi / 4, 2.0)
+    res = solve_approach(np.float32(-1.0), np.int64(-1) / 2, np.float64(3 * math.pi / 4), np.int64(2),
+                         nodes=100.0, steps=np.int32(20))
+    assert res.converged
+    assert res.cost == pytest.approx(ref.cost, rel=1e-6)
+
+
+@pytest.mark.parametrize("bad", [{"nodes": None}, {"nodes": 100.5}, {"steps": None}, {"newton_steps": "2"}])
+def test_non_numeric_options_are_reported(bad: dict) -> None:
+    res = solve_approach(-1.0, -0.5, 3 * math.pi / 4, 2.0, **bad)
+    assert res.status is SolveStatus.INVALID_INPUT and not res.converged
+
+
+def test_straight_in_heading_zero_is_solved_not_raised() -> None:
+    res = solve_approach(-1.0, 0.0, 0.0, 1.05)
+    assert res.converged, res.message
+    assert np.abs(res.bc_error).max() <= 1e-8
+
+
+def test_turn_branches_stay_in_their_ranges_for_tiny_negative_headings() -> None:
+    right, left = turn_branches(-1e-17)
+    assert 0.0 <= right < 2 * math.pi and -2 * math.pi <= left < 0.0

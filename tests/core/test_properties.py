@@ -35,12 +35,7 @@ PROPERTY_SETTINGS = settings(
 
 distance = st.floats(1.0, 3.0)
 bearing = st.floats(-math.pi, math.pi)
-HEADING_GAP = 1e-3
-"""Headings with |psi0| < HEADING_GAP are left out: there the straight-line guess has
-sin(psi) ~ 0 at every node, the costate normal equations are singular and ``solve_approach``
-raises SingularSystemError out of ``estimate_costates`` (a known bug, reported separately;
-measured: raises for |psi0| <= 1e-8, NOT_CONVERGED at 1e-4)."""
-heading = st.floats(-math.pi, math.pi, exclude_min=True).filter(lambda p: abs(p) >= HEADING_GAP)
+heading = st.floats(-math.pi, math.pi, exclude_min=True) | st.sampled_from([0.0, 1e-12, -1e-9])
 factor = st.floats(1.3, 3.0)
 
 
