@@ -20,7 +20,7 @@ import numpy as np
 from .costate import estimate_costates
 from .discretisation import StructuredSolver, residual, trapezoid_weights
 from .homotopy import HomotopyOptions, SingularSystemError, rk4_step
-from .layout import KAPPA, LAM1, LAM2, NODE_VARS, PSI, X, Y, n_unknowns, split
+from .layout import KAPPA, LAM1, LAM2, PSI, X, Y, n_unknowns, split
 from .problem import ApproachProblem
 from .result import STATUS_MESSAGES, ApproachResult, SolveStatus
 

@@ -19,7 +19,13 @@ from homotopy_core.layout import KAPPA, LAM1, LAM2, PSI, X, Y, n_unknowns, split
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from homotopy_core import ApproachProblem, ApproachResult, SolveStatus, linear_solve_count, solve_approach
+from homotopy_core import (
+    ApproachProblem,
+    ApproachResult,
+    SolveStatus,
+    linear_solve_count,
+    solve_approach,
+)
 
 FIXED_SOLVES = linear_solve_count()  # 82 with the defaults
 BC_TOL = 1e-8
