@@ -23,7 +23,9 @@ setup(
     description="ROS 2 emergency-approach guidance node (homotopy path planning, bank commands).",
     license="Apache-2.0",
     entry_points={
-        # Filled in by the node: e.g. "homotopy_guidance_node = homotopy_guidance.node:main".
-        "console_scripts": [],
+        "console_scripts": [
+            "homotopy_guidance_node = homotopy_guidance.node:main",
+            "homotopy_guidance_demo = homotopy_guidance.demo:main",
+        ],
     },
 )
