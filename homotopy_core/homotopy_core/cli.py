@@ -59,7 +59,7 @@ def _parser() -> argparse.ArgumentParser:
     approach = commands.add_parser("approach", help="plan an emergency approach (seed sections 3-4)")
     approach.add_argument("--x0", type=float, required=True, help="initial x, threshold at the origin")
     approach.add_argument("--y0", type=float, required=True, help="initial y")
-    approach.add_argument("--psi0", type=_angle, required=True, help="initial heading in rad (e.g. 3pi/4)")
+    approach.add_argument("--psi0", type=_angle, required=True, help="initial heading in rad, e.g. 3pi/4 (write --psi0=-5pi/4 when negative)")
     approach.add_argument("--rf", type=float, required=True, help="path length to the threshold")
     approach.add_argument("--nodes", type=_positive_int, default=100, help="intervals N (default 100)")
     approach.add_argument("--steps", type=_positive_int, default=20, help="RK4 steps over alpha (default 20)")

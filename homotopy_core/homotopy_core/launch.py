@@ -16,6 +16,7 @@ the Jacobian is banded; :func:`solve_launch` hands it to :func:`~homotopy_core.d
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass, field
 
@@ -117,11 +118,13 @@ class LaunchTranscription:
         return np.hstack([states, theta]).ravel()
 
 
+@functools.cache
 def _jacobian_pattern(nodes: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Rows, columns and values of the theta-independent entries of d phi_D / d eta.
 
     Defect ``i`` of interval k (row ``4 + 4 k + i``) is
     ``s_i(k+1) - s_i(k) - h/2 (rate_i(k) + rate_i(k+1))`` with rate = (vx, vy, cos, sin).
+    Built once per N (cached); callers must not modify the arrays.
     """
     half_h = 0.5 / nodes
     k = np.repeat(np.arange(nodes), 4)
