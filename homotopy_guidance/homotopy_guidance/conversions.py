@@ -1,0 +1,154 @@
+"""Conversions between ROS messages and the ROS-free planner types (the only place they meet).
+
+Frames and signs follow REP-103/105 and :mod:`homotopy_guidance.planner`: positions and
+headings in an ENU frame, yaw counter-clockwise from east, curvature > 0 for a left turn,
+bank angle = REP-103 roll (right wing down positive).
+"""
+
+from __future__ import annotations
+
+import math
+
+from builtin_interfaces.msg import Time
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from geometry_msgs.msg import PoseStamped, Quaternion
+from homotopy_guidance_msgs.msg import AircraftState, ApproachPath, BankCommand
+from nav_msgs.msg import Odometry, Path
+
+from .planner import Command, Plan, StateSample, Status
+
+NANOSECONDS = 1_000_000_000
+
+# Diagnostic level for each guidance status (see the README's "safe behaviours").
+DIAGNOSTIC_LEVELS = {
+    Status.OK: DiagnosticStatus.OK,
+    Status.NOT_CONVERGED: DiagnosticStatus.WARN,
+    Status.INFEASIBLE: DiagnosticStatus.WARN,
+    Status.INVALID_INPUT: DiagnosticStatus.WARN,
+    Status.NO_PLAN: DiagnosticStatus.ERROR,
+    Status.STALE: DiagnosticStatus.STALE,
+}
+
+
+def to_seconds(stamp: Time) -> float:
+    """builtin_interfaces/Time -> float seconds."""
+    return stamp.sec + stamp.nanosec * 1e-9
+
+
+def to_stamp(seconds: float) -> Time:
+    """Float seconds (finite, >= 0) -> builtin_interfaces/Time."""
+    ns = round(seconds * NANOSECONDS)
+    return Time(sec=ns // NANOSECONDS, nanosec=ns % NANOSECONDS)
+
+
+def state_to_sample(msg: AircraftState) -> StateSample:
+    """AircraftState -> StateSample (validity is checked by the planner, not here)."""
+    p = msg.position
+    return StateSample(stamp=to_seconds(msg.header.stamp), frame_id=msg.header.frame_id, x=p.x, y=p.y, z=p.z,
+                       heading=msg.heading, airspeed=msg.airspeed, bank=msg.bank_angle)
+
+
+def yaw_and_roll(q: Quaternion) -> tuple[float, float]:
+    """(yaw, roll) of a quaternion (normalised first); ValueError if it is zero or not finite."""
+    values = (q.w, q.x, q.y, q.z)
+    if not all(math.isfinite(v) for v in values):
+        raise ValueError("non-finite orientation quaternion")
+    norm = math.sqrt(sum(v * v for v in values))
+    if not norm > 1e-9 or not math.isfinite(norm):
+        raise ValueError("zero orientation quaternion")
+    w, x, y, z = (v / norm for v in values)
+    yaw = math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+    roll = math.atan2(2.0 * (w * x + y * z), 1.0 - 2.0 * (x * x + y * y))
+    return yaw, roll
+
+
+def odometry_to_sample(msg: Odometry) -> StateSample:
+    """nav_msgs/Odometry -> StateSample; ValueError (with the reason) for a bad quaternion.
+
+    REP-105: the pose is in ``header.frame_id`` (the ENU frame), the twist in
+    ``child_frame_id`` (body); the speed is the norm of the linear twist, which a rotation
+    between the two frames does not change. Heading is the yaw of the pose.
+    """
+    pose, v = msg.pose.pose, msg.twist.twist.linear
+    yaw, roll = yaw_and_roll(pose.orientation)
+    speed = math.sqrt(v.x * v.x + v.y * v.y + v.z * v.z)
+    p = pose.position
+    return StateSample(stamp=to_seconds(msg.header.stamp), frame_id=msg.header.frame_id, x=p.x, y=p.y, z=p.z,
+                       heading=yaw, airspeed=speed, bank=roll)
+
+
+def yaw_quaternion(yaw: float) -> Quaternion:
+    """Quaternion of a pure yaw rotation about +z."""
+    return Quaternion(x=0.0, y=0.0, z=math.sin(0.5 * yaw), w=math.cos(0.5 * yaw))
+
+
+def approach_path(attempt: Plan, in_force: Plan | None) -> ApproachPath:
+    """ApproachPath: the latest attempt's outcome around the geometry of the plan in force.
+
+    ``header.stamp`` (stamp of the state the attempt planned from), ``status``, ``message``,
+    ``solve_time``, ``residual_norm`` and ``linear_solves`` describe the latest attempt;
+    ``downrange``, ``cost``, ``turn_direction`` and the arrays are the plan in force (empty
+    arrays, NaN downrange and cost when there is none).
+    """
+    msg = ApproachPath(status=int(attempt.status), message=attempt.message, solve_time=float(attempt.solve_time),
+                       residual_norm=float(attempt.residual_norm), linear_solves=int(attempt.linear_solves))
+    msg.header.stamp = to_stamp(max(attempt.stamp, 0.0))
+    msg.header.frame_id = attempt.frame_id
+    msg.downrange, msg.cost = math.nan, math.nan
+    if in_force is not None:
+        msg.header.frame_id = in_force.frame_id
+        msg.downrange, msg.cost = float(in_force.downrange), float(in_force.cost)
+        msg.turn_direction = int(in_force.turn_direction)
+        for name in ("arc_length", "x", "y", "heading", "curvature", "curvature_rate", "bank_angle"):
+            setattr(msg, name, getattr(in_force, name).astype(float).tolist())
+    return msg
+
+
+def nav_path(plan: Plan, stamp: Time, z: float = 0.0) -> Path:
+    """nav_msgs/Path of a plan (poses at height ``z``, orientation = path heading)."""
+    msg = Path()
+    msg.header.stamp, msg.header.frame_id = stamp, plan.frame_id
+    for x, y, heading in zip(plan.x.tolist(), plan.y.tolist(), plan.heading.tolist(), strict=True):
+        pose = PoseStamped()
+        pose.header = msg.header
+        pose.pose.position.x, pose.pose.position.y, pose.pose.position.z = x, y, z
+        pose.pose.orientation = yaw_quaternion(heading)
+        msg.poses.append(pose)
+    return msg
+
+
+def bank_command(cmd: Command, stamp: Time, frame_id: str) -> BankCommand:
+    """BankCommand; a NaN remaining downrange (no plan) is sent as 0."""
+    msg = BankCommand(status=int(cmd.status), bank_angle=float(cmd.bank_angle), bank_rate=float(cmd.bank_rate),
+                      remaining_downrange=float(cmd.remaining_downrange) if math.isfinite(cmd.remaining_downrange)
+                      else 0.0)
+    msg.header.stamp, msg.header.frame_id = stamp, frame_id
+    return msg
+
+
+def _number(value: float, fmt: str) -> str:
+    return format(value, fmt) if math.isfinite(value) else "nan"
+
+
+def diagnostics(name: str, stamp: Time, cmd: Command, attempt: Plan | None, input_age: float,
+                rejections: int, last_rejection: str) -> DiagnosticArray:
+    """DiagnosticArray with one status: level from the command status, planner details as values."""
+    status = DiagnosticStatus(level=DIAGNOSTIC_LEVELS[cmd.status], name=f"{name}: guidance", hardware_id=name)
+    status.message = cmd.status.name if cmd.status is not Status.INVALID_INPUT else f"INVALID_INPUT: {last_rejection}"
+    values = {
+        "command status": cmd.status.name,
+        "solver status": attempt.status.name if attempt else "none",
+        "solver message": attempt.message if attempt else "",
+        "solve time [s]": _number(attempt.solve_time, ".6f") if attempt else "nan",
+        "residual norm": _number(attempt.residual_norm, ".3e") if attempt else "nan",
+        "linear solves": str(attempt.linear_solves) if attempt else "0",
+        "turn": str(attempt.turn_direction) if attempt else "0",
+        "downrange [m]": _number(attempt.downrange, ".1f") if attempt else "nan",
+        "input age [s]": _number(input_age, ".3f"),
+        "rejections": str(rejections),
+        "last rejection": last_rejection,
+    }
+    status.values = [KeyValue(key=k, value=v) for k, v in values.items()]
+    msg = DiagnosticArray(status=[status])
+    msg.header.stamp = stamp
+    return msg
