@@ -23,7 +23,7 @@ from homotopy_core.launch import (
     solve_launch,
 )
 from homotopy_core.result import SolveStatus
-from hypothesis import given, settings
+from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
 FD_STEP = 1e-7
@@ -180,6 +180,8 @@ def test_linear_solves_fixed_by_the_options(j1_step1: float, j1_step2: float) ->
 def test_targets_either_side_of_the_optimum_converge(j1_step1: float, j1_step2: float, altitude: float) -> None:
     """Any targets bracketing the optimum reach it at the same cost, or are flagged."""
     _, j_star = linear_tangent_optimum(altitude)
+    # the N = 20 optimum lies up to 4e-4 below J*: targets that close are on neither side
+    assume(min(abs(j1_step1 - j_star), abs(j1_step2 - j_star)) > 1e-3)
     result = solve_launch(nodes=20, j1_step1=j1_step1, j1_step2=j1_step2, altitude=altitude)
     if j1_step1 >= j_star or j1_step2 <= j_star:
         assert not result.converged
