@@ -15,7 +15,9 @@ from .approach import (
     straight_line_guess,
     turn_branches,
 )
+from .direct import DirectOptions, DirectResult, solve_direct
 from .homotopy import HomotopyOptions
+from .launch import LaunchResult, linear_tangent_optimum, solve_launch
 from .problem import ApproachProblem
 from .result import ApproachResult, SolveStatus
 from .scaling import STANDARD_GRAVITY, Scaling, bank_angle, bank_rate, max_curvature
@@ -24,6 +26,9 @@ __all__ = [
     "STANDARD_GRAVITY",
     "ApproachProblem",
     "ApproachResult",
+    "DirectOptions",
+    "DirectResult",
+    "LaunchResult",
     "HomotopyOptions",
     "Scaling",
     "SolveStatus",
@@ -31,11 +36,14 @@ __all__ = [
     "bank_angle",
     "bank_rate",
     "linear_solve_count",
+    "linear_tangent_optimum",
     "max_curvature",
     "regrid_guess",
     "solve",
     "solve_approach",
     "solve_both_turns",
+    "solve_direct",
+    "solve_launch",
     "straight_line_guess",
     "turn_branches",
     "warm_up",
