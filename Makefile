@@ -7,7 +7,7 @@
 SHELL := /bin/bash
 .SHELLFLAGS := -euo pipefail -c
 .DEFAULT_GOAL := demo
-.PHONY: setup demo test lint clean FORCE
+.PHONY: setup demo test lint clean bench FORCE
 
 PYTHON ?= python3
 ACTIVATE := source ros2_ws/activate
@@ -43,6 +43,24 @@ test: setup
 
 lint: setup
 	$(ACTIVATE) && ruff check homotopy_core homotopy_guidance tests ros2_ws
+
+# Benchmarks (issue 6): homotopy_core vs CasADi + IPOPT vs scipy solve_bvp, written to
+# docs/benchmarks.md and docs/benchmarks.png. casadi is the `bench` extra of homotopy_core:
+# when the lock pins it, it is installed into .venv from the lock; otherwise (not locked
+# yet) into build/bench-deps, outside .venv, so that the venv still matches its lock.
+BENCH_DEPS := build/bench-deps
+BENCH_CASADI := casadi==3.8.2
+bench: setup
+	$(ACTIVATE); export PYTHONPATH="$(CURDIR)/$(BENCH_DEPS)$${PYTHONPATH:+:$$PYTHONPATH}"; \
+	if ! python -c 'import casadi' 2>/dev/null; then \
+		lock=ros2_ws/constraints-py$(PY_VERSION).txt; \
+		if grep -qi '^casadi==' "$$lock"; then \
+			pip install -q --disable-pip-version-check -c "$$lock" --no-build-isolation -e './homotopy_core[bench]'; \
+		else \
+			pip install -q --disable-pip-version-check --no-deps --target $(BENCH_DEPS) $(BENCH_CASADI); \
+		fi; \
+	fi; \
+	python bench/run.py --out docs/benchmarks.md
 
 clean:
 	rm -rf .venv ros2_ws/build ros2_ws/install ros2_ws/log build .pytest_cache .ruff_cache .hypothesis

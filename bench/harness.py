@@ -1,0 +1,97 @@
+"""Timing harness: every solver on every case, one after another in this process, repeated."""
+
+from __future__ import annotations
+
+import gc
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+from cases import Case
+from solvers import Answer
+from verify import Verdict, verify
+
+
+@dataclass
+class Timing:
+    """Wall-clock times of repeated calls [s]."""
+
+    samples: list[float] = field(default_factory=list)
+
+    @property
+    def median(self) -> float:
+        return float(np.median(self.samples))
+
+    @property
+    def p99(self) -> float:
+        return float(np.percentile(self.samples, 99))
+
+    @property
+    def spread(self) -> float:
+        """p99 / median."""
+        return self.p99 / self.median
+
+    @property
+    def n(self) -> int:
+        return len(self.samples)
+
+
+@dataclass
+class Run:
+    """One solver on one case: timings, the last answer and its verification."""
+
+    case: Case
+    solver: str
+    timing: Timing
+    answer: Answer
+    verdict: Verdict
+    gap: float = math.nan
+    """Relative gap of the polished cost to the best polished cost of the case."""
+
+    @property
+    def wrong(self) -> bool:
+        """Reported converged but fails the independent checks."""
+        return self.answer.converged and not self.verdict.ok
+
+
+def time_calls(fn: Callable[[], Answer], repeats: int) -> tuple[Timing, Answer]:
+    """Call ``fn`` ``repeats`` times; perf_counter around each call only (GC left on)."""
+    timing = Timing()
+    answer = None
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        answer = fn()
+        timing.samples.append(time.perf_counter() - t0)
+    return timing, answer
+
+
+def run_case(case: Case, solvers: dict, repeats: dict[str, int]) -> list[Run]:
+    """Each solver on ``case`` in turn (all repeats of one solver, then the next)."""
+    runs = []
+    for name, solver in solvers.items():
+        gc.collect()
+        timing, answer = time_calls(lambda s=solver: s.solve(case), repeats[name])
+        runs.append(Run(case, name, timing, answer, verify(case, answer)))
+    _set_gaps(runs)
+    return runs
+
+
+def _set_gaps(runs: list[Run]) -> None:
+    """Gap of each run's polished cost to the best polished cost among the runs of a case."""
+    costs = [r.verdict.polished_cost for r in runs if r.answer.converged and r.verdict.ok]
+    best = min(costs) if costs else math.nan
+    for r in runs:
+        c = r.verdict.polished_cost
+        r.gap = (c - best) / abs(best) if math.isfinite(c) and math.isfinite(best) else math.nan
+
+
+def run_cases(cases: list[Case], solvers: dict, repeats: dict[str, int], progress: bool = True) -> list[Run]:
+    """:func:`run_case` over ``cases``."""
+    runs: list[Run] = []
+    for i, case in enumerate(cases):
+        runs += run_case(case, solvers, repeats)
+        if progress and (i + 1) % 25 == 0:
+            print(f"  ... {i + 1}/{len(cases)} cases", flush=True)
+    return runs

@@ -1,0 +1,541 @@
+"""Markdown tables, the plot and a JSON summary of a benchmark run."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from harness import Run, Timing
+from profiling import Breakdown
+from scaling import Reference, ScalingRow
+from verify import BC_TOL, MOVE_TOL
+
+SOLVERS = ("homotopy", "ipopt", "solve_bvp")
+LOCAL_OPT_GAP = 1e-3
+TARGET_MEDIAN = 10e-3
+TARGET_RATIO = 7.0
+TARGET_SPREAD = 1.5
+
+
+@dataclass
+class Report:
+    """Everything one benchmark run measured."""
+
+    command: str
+    machine: dict[str, str]
+    warm: dict[str, float]
+    seed: list[Run]
+    envelope: list[Run]
+    scaling: list[ScalingRow]
+    reference: Reference
+    breakdown: Breakdown
+    cprofile: list[tuple[str, int, float, float]]
+    cprofile_total: float
+    node_latency: str = ""
+
+
+def ms(seconds: float) -> str:
+    """Seconds as milliseconds with 3 significant digits."""
+    return f"{1e3 * seconds:.3g}" if math.isfinite(seconds) else "-"
+
+
+def sci(value: float) -> str:
+    return f"{value:.1e}" if math.isfinite(value) else "-"
+
+
+def table(header: list[str], rows: list[list[str]]) -> str:
+    """A markdown table."""
+    lines = ["| " + " | ".join(header) + " |", "|" + "|".join("---" for _ in header) + "|"]
+    lines += ["| " + " | ".join(row) + " |" for row in rows]
+    return "\n".join(lines)
+
+
+def _by(runs: list[Run], solver: str) -> list[Run]:
+    return [r for r in runs if r.solver == solver]
+
+
+def _find(runs: list[Run], case: str, solver: str) -> Run:
+    return next(r for r in runs if r.case.name == case and r.solver == solver)
+
+
+def _pooled(runs: list[Run]) -> Timing:
+    return Timing([t for r in runs for t in r.timing.samples])
+
+
+def _case_medians(runs: list[Run], solver: str) -> np.ndarray:
+    return np.array([r.timing.median for r in _by(runs, solver)])
+
+
+def verdict_text(run: Run) -> str:
+    """Converged / verified / wrong / other optimum, in a few words."""
+    if not run.answer.converged:
+        return "not converged"
+    if run.wrong:
+        return "**WRONG** (claimed converged, fails checks)"
+    if run.gap > LOCAL_OPT_GAP:
+        return f"other local optimum (+{run.gap:.2g})"
+    return "converged, verified"
+
+
+def seed_table(runs: list[Run]) -> str:
+    """Per case and solver: times, ratio to IPOPT, work, cost, checks."""
+    rows = []
+    for run in runs:
+        ipopt = _find(runs, run.case.name, "ipopt").timing.median
+        t = run.timing
+        rows.append(
+            [
+                run.case.name,
+                run.solver,
+                ms(t.median),
+                ms(t.p99),
+                f"{t.spread:.2f}",
+                str(t.n),
+                f"{ipopt / t.median:.2f}",
+                str(run.answer.iterations),
+                f"{run.answer.cost:.6g}",
+                f"{run.verdict.polished_cost:.6g}",
+                sci(run.gap),
+                sci(run.verdict.flown_bc_error),
+                sci(run.verdict.f_at_answer),
+                sci(run.verdict.move),
+                verdict_text(run),
+            ]
+        )
+    header = [
+        "case",
+        "solver",
+        "median ms",
+        "p99 ms",
+        "p99/med",
+        "n",
+        "IPOPT med / med",
+        "work",
+        "cost (own)",
+        "cost (N=100 extremal)",
+        "gap to best",
+        "flown BC err",
+        "f at answer",
+        "polish move",
+        "verdict",
+    ]
+    return table(header, rows)
+
+
+def envelope_table(runs: list[Run]) -> str:
+    """Per solver over the envelope: outcomes and pooled timings."""
+    rows = []
+    n_cases = len({r.case.name for r in runs})
+    for solver in SOLVERS:
+        mine = _by(runs, solver)
+        conv = [r for r in mine if r.answer.converged]
+        ok = [r for r in conv if not r.wrong]
+        best = [r for r in ok if r.gap <= LOCAL_OPT_GAP]
+        pooled = _pooled(mine)
+        spreads = [r.timing.spread for r in mine if r.timing.n > 1]
+        rows.append(
+            [
+                solver,
+                str(n_cases),
+                str(len(conv)),
+                str(len(conv) - len(ok)),
+                str(len(ok) - len(best)),
+                str(len(best)),
+                ms(pooled.median),
+                ms(pooled.p99),
+                f"{pooled.spread:.2f}",
+                f"{np.median(spreads):.2f}" if spreads else "n = 1",
+                str(mine[0].timing.n),
+                f"{sum(pooled.samples):.1f}",
+            ]
+        )
+    header = [
+        "solver",
+        "cases",
+        "claimed converged",
+        "of which WRONG",
+        "other local optimum",
+        "best optimum (gap <= 1e-3)",
+        "median ms (all solves)",
+        "p99 ms",
+        "p99/med (pooled)",
+        "p99/med per case (median)",
+        "repeats",
+        "total s",
+    ]
+    return table(header, rows)
+
+
+def envelope_ratio(runs: list[Run]) -> tuple[float, float, float]:
+    """(ratio of pooled IPOPT median to pooled homotopy median, median per-case ratio, worst per-case ratio)."""
+    hom, ipo = _case_medians(runs, "homotopy"), _case_medians(runs, "ipopt")
+    per_case = ipo / hom
+    pooled = _pooled(_by(runs, "ipopt")).median / _pooled(_by(runs, "homotopy")).median
+    return pooled, float(np.median(per_case)), float(per_case.min())
+
+
+def linear_solves(runs: list[Run]) -> set[int]:
+    return {r.answer.iterations for r in runs if r.solver == "homotopy"}
+
+
+def scaling_table(rows: list[ScalingRow], ref: Reference) -> str:
+    """Time, time/N and cost error for both discretised solvers."""
+    out = []
+    for row in rows:
+        err_h = (row.homotopy_cost - ref.bvp_cost) / ref.bvp_cost
+        err_i = (row.ipopt_cost - ref.bvp_cost) / ref.bvp_cost
+        out.append(
+            [
+                str(row.nodes),
+                ms(row.homotopy.median),
+                ms(row.homotopy.p99),
+                f"{1e6 * row.homotopy.median / row.nodes:.1f}",
+                sci(err_h),
+                f"{err_h * row.nodes**2:.3g}",
+                ms(row.ipopt.median),
+                f"{1e6 * row.ipopt.median / row.nodes:.1f}",
+                str(row.ipopt_iterations),
+                sci(err_i),
+                f"{row.ipopt.median / row.homotopy.median:.2f}",
+                f"{row.ipopt_build:.2f}",
+            ]
+        )
+    header = [
+        "N",
+        "homotopy median ms",
+        "p99 ms",
+        "us / N",
+        "cost rel. err",
+        "err * N^2",
+        "IPOPT median ms",
+        "us / N",
+        "IPOPT iters",
+        "IPOPT cost rel. err",
+        "IPOPT / homotopy",
+        "nlpsol build s",
+    ]
+    return table(header, out)
+
+
+def slope(rows: list[ScalingRow], attr: str) -> float:
+    """Least-squares slope of log(time) against log(N)."""
+    n = np.log([r.nodes for r in rows])
+    t = np.log([getattr(r, attr).median for r in rows])
+    return float(np.polyfit(n, t, 1)[0])
+
+
+def _target_checks(report: Report) -> list[tuple[str, bool]]:
+    """(text with the measured numbers, met) for the three speed targets of issue 3."""
+    fig1 = _find(report.seed, "fig1", "homotopy").timing
+    seed_h = _by(report.seed, "homotopy")
+    worst_median = max(r.timing.median for r in seed_h)
+    ratios = [_find(report.seed, r.case.name, "ipopt").timing.median / r.timing.median for r in seed_h]
+    env_pooled, env_case, _ = envelope_ratio(report.envelope)
+    worst_spread = max(r.timing.spread for r in seed_h)
+    env_h = _pooled(_by(report.envelope, "homotopy"))
+    median_text = (
+        f"N=100 median <= 10 ms: Fig. 1 {ms(fig1.median)} ms, worst seed case {ms(worst_median)} ms, "
+        f"envelope (all solves) {ms(env_h.median)} ms"
+    )
+    ratio_text = (
+        f">= 7x faster than IPOPT (same run): Fig. 1 {ratios[0]:.2f}x, seed cases {min(ratios):.2f}-"
+        f"{max(ratios):.2f}x, envelope pooled medians {env_pooled:.2f}x, per-case median {env_case:.2f}x"
+    )
+    spread_text = (
+        f"p99 <= 1.5x median: Fig. 1 {fig1.spread:.2f}, worst seed case {worst_spread:.2f}, "
+        f"envelope pooled {env_h.spread:.2f}"
+    )
+    return [
+        (median_text, max(worst_median, env_h.median) <= TARGET_MEDIAN),
+        (ratio_text, min(min(ratios), env_case) >= TARGET_RATIO),
+        (spread_text, worst_spread <= TARGET_SPREAD),
+    ]
+
+
+def targets(report: Report) -> tuple[str, list[tuple[str, bool]]]:
+    """The targets as markdown bullets, and the raw checks."""
+    checks = _target_checks(report)
+    return "\n".join(f"- **{'met' if ok else 'NOT met'}** - {text}" for text, ok in checks), checks
+
+
+def headline_table(report: Report) -> str:
+    """Fig. 1 at N = 100, all solvers, plus the seed paper's own figure."""
+    rows = []
+    ipopt = _find(report.seed, "fig1", "ipopt").timing.median
+    for solver in SOLVERS:
+        t = _find(report.seed, "fig1", solver).timing
+        n = "100" if solver != "solve_bvp" else "adaptive (from 101)"
+        rows.append(
+            [
+                solver,
+                n,
+                ms(t.median),
+                ms(t.p99),
+                ms(min(t.samples)),
+                f"{t.spread:.2f}",
+                str(t.n),
+                f"{ipopt / t.median:.2f}",
+                "this machine, this run",
+            ]
+        )
+    n50 = next((r for r in report.scaling if r.nodes == 50), None)
+    if n50 is not None:
+        t = n50.homotopy
+        rows.append(
+            [
+                "homotopy",
+                "50",
+                ms(t.median),
+                ms(t.p99),
+                ms(min(t.samples)),
+                f"{t.spread:.2f}",
+                str(t.n),
+                "-",
+                "this machine, this run",
+            ]
+        )
+    rows.append(
+        [
+            "seed paper's homotopy",
+            "50",
+            "2360",
+            "-",
+            "-",
+            "-",
+            "-",
+            "-",
+            "**another machine, from the paper** (3.4 GHz CPU, Windows)",
+        ]
+    )
+    header = ["solver", "N", "median ms", "p99 ms", "min ms", "p99/med", "n", "IPOPT med / med", "where"]
+    return table(header, rows)
+
+
+def profile_section(report: Report) -> str:
+    """The direct breakdown and the cProfile top functions."""
+    b = report.breakdown
+    in_kernel = b.linear_solves * b.kernel
+    rows = [
+        ["whole solve (straight line, Fig. 1)", "1", ms(b.solve), "100 %"],
+        [
+            "`_kernels.structured_solve` (compiled)",
+            str(b.linear_solves),
+            ms(in_kernel),
+            f"{100 * in_kernel / b.solve:.0f} %",
+        ],
+        [
+            "`StructuredSolver.solve` wrapper overhead",
+            str(b.linear_solves),
+            ms(b.linear_solves * (b.wrapper - b.kernel)),
+            f"{100 * b.linear_solves * (b.wrapper - b.kernel) / b.solve:.0f} %",
+        ],
+        [
+            "`residual` (numpy)",
+            str(b.residual_calls),
+            ms(b.residual_calls * b.residual),
+            f"{100 * b.residual_calls * b.residual / b.solve:.0f} %",
+        ],
+        ["costate estimate (Eq. 17)", "1", ms(b.costate), f"{100 * b.costate / b.solve:.0f} %"],
+    ]
+    rest = b.solve - in_kernel - b.residual_calls * b.residual - b.costate
+    rows.append(
+        [
+            "everything else (Python: RK4 stage arithmetic, wrapper, result)",
+            "-",
+            ms(rest),
+            f"{100 * rest / b.solve:.0f} %",
+        ]
+    )
+    direct = table(["part", "calls per solve", "ms per solve", "share"], rows)
+    prof_rows = [
+        [f"`{name}`", str(calls), f"{1e6 * tt:.1f}", f"{1e6 * ct:.1f}"] for name, calls, tt, ct in report.cprofile
+    ]
+    prof = table(["function (cProfile)", "calls per solve", "own us per solve", "cumulative us per solve"], prof_rows)
+    return (
+        f"Each part timed alone in a loop (median), no profiler:\n\n{direct}\n\n"
+        f"Per linear solve: kernel {1e6 * b.kernel:.1f} us, Python around it (per RK4 stage) "
+        f"{1e6 * b.python_per_stage:.1f} us.\n\n"
+        f"cProfile over repeated solves (profiler overhead inflates Python calls; total own time "
+        f"{ms(report.cprofile_total)} ms per solve under the profiler):\n\n{prof}"
+    )
+
+
+CHECKS = f"""\
+**Checks of a claimed convergence** (bench/verify.py), applied to every answer:
+
+1. *Flown BC error*: the answer's input u(r), linear between its grid points, is flown from
+   the exact initial state (kappa, psi integrated exactly, x, y by Simpson on 16 sub-intervals
+   per interval); the error is max |(kappa, psi, x, y)(rF)|. Independent of every solver's
+   discretisation. N = 100 answers of moderate cases fly to ~1e-4 to 1e-3 (the trapezoidal
+   rule's O(h^2) error); threshold {BC_TOL:g}.
+2. *Discrete extremal*: the answer's states sampled at the N = 100 nodes, costates by the seed's
+   least squares (Eq. 17), then "f at answer" = max |f| of the homotopy's discretised necessary
+   conditions there, and up to 10 Newton steps on f. The answer passes if Newton converges
+   (|f| <= 1e-10); "polish move" is how far (psi, x, y) moved (> {MOVE_TOL:g} means the
+   under-resolved answer lies only near a discrete extremal). For IPOPT (a direct, different
+   discretisation) and solve_bvp (continuous) these are the other method's conditions; for the
+   homotopy it re-checks its own criterion, and check 1 is its independent one.
+
+A claimed convergence is **WRONG** if check 1 exceeds {BC_TOL:g} or the Newton polish fails.
+*Cost (N=100 extremal)* is the trapezoid of u^2/2 at the polished extremal: it puts the three
+solvers on one footing (solve_bvp's own cost is the continuous one, ~0.2 % below any N = 100
+cost, which is discretisation error, not another optimum). *Gap to best* is relative to the
+lowest such cost any verified solver reached on the case; above {LOCAL_OPT_GAP:g} the answer is
+flagged "other local optimum". *work*: homotopy linear solves (Jacobian factorizations),
+IPOPT iterations, solve_bvp Newton iterations.
+"""
+
+
+def write_outputs(report: Report, out: Path) -> str:
+    """Write the markdown report and its PNG; return the markdown text."""
+    out.parent.mkdir(parents=True, exist_ok=True)
+    png = out.with_suffix(".png")
+    plot(report, png)
+    text = markdown(report, png.name)
+    out.write_text(text)
+    return text
+
+
+def _envelope_section(report: Report) -> str:
+    env_pooled, env_case, env_worst = envelope_ratio(report.envelope)
+    n_env = len({r.case.name for r in report.envelope})
+    return (
+        f"## Envelope: {n_env} seeded random initial states\n\n"
+        "Distance 1 from the threshold (the solver's length unit), bearing and heading uniform on [-pi, pi), "
+        "rF = 2 x distance (bench/cases.py, seed fixed). Straight-line start for every solver.\n\n"
+        f"{envelope_table(report.envelope)}\n\n"
+        f"IPOPT / homotopy time: pooled medians {env_pooled:.2f}x, per-case median {env_case:.2f}x, "
+        f"worst case {env_worst:.2f}x. Homotopy linear solves: {sorted(linear_solves(report.envelope))}."
+    )
+
+
+def _scaling_section(report: Report) -> str:
+    ref = report.reference
+    s_h, s_i = slope(report.scaling, "homotopy"), slope(report.scaling, "ipopt")
+    return (
+        "## Scaling with N (Fig. 1)\n\nReference cost: solve_bvp at tol 1e-10 from the N = 400 homotopy answer, "
+        f"J = {ref.bvp_cost:.10g} (mesh {ref.bvp_mesh}); homotopy at N = 1600: J = {ref.homotopy_1600_cost:.10g} "
+        f"(rel. {(ref.homotopy_1600_cost - ref.bvp_cost) / ref.bvp_cost:.1e}).\n\n"
+        f"{scaling_table(report.scaling, ref)}\n\n"
+        f"Log-log slope of median time vs N: homotopy {s_h:.2f}, IPOPT {s_i:.2f} (1 = linear). "
+        "Cost error x N^2 roughly constant = second order."
+    )
+
+
+def _intro(report: Report) -> str:
+    machine = "\n".join(f"- {k}: {v}" for k, v in report.machine.items())
+    return (
+        "# Benchmarks: homotopy_core vs CasADi + IPOPT vs scipy solve_bvp\n\n"
+        f"Generated by `{report.command}` (run by `make bench`), then committed. The machine is shared (2 cores, "
+        "other jobs running: see the load averages): all solvers run one after another in the same process, "
+        "times are wall clock per solve call, medians and p99 over repeats. Compare ratios within this run, "
+        f"not absolute numbers across runs.\n\n## Machine\n\n{machine}"
+    )
+
+
+def markdown(report: Report, png_name: str) -> str:
+    """The whole report."""
+    target_text, _ = targets(report)
+    solves_all = linear_solves(report.seed) | linear_solves(report.envelope)
+    fixed = "one number" if len(solves_all) == 1 else "NOT one number"
+    warm = table(["first call", "s"], [[k, f"{v:.3f}"] for k, v in report.warm.items()])
+    parts = [
+        _intro(report),
+        f"## Targets (issue 3)\n\n{target_text}",
+        f"## Fig. 1 at N = 100 and the seed paper's figure\n\n{headline_table(report)}",
+        f"## Seed cases (Fig. 1-3), N = 100\n\n{seed_table(report.seed)}",
+        f"Homotopy linear solves over all seed and envelope cases: {sorted(solves_all)} ({fixed}).",
+        CHECKS,
+        _envelope_section(report),
+        _scaling_section(report),
+        f"## Warm-up (not in the timings above)\n\n{warm}",
+        f"## Profile of the homotopy solve (Fig. 1, N = 100)\n\n{profile_section(report)}",
+        f"## Node latency\n\n{report.node_latency or NODE_MISSING}",
+        f"![time per case and solver, and time vs N]({png_name})",
+    ]
+    return "\n\n".join(parts) + "\n"
+
+
+NODE_MISSING = (
+    "Not measured: `homotopy_guidance` declares no `homotopy_guidance_node` console script yet "
+    "(`grep console_scripts -A3 homotopy_guidance/setup.py`), so there is no node to spawn. Nothing here is estimated."
+)
+
+
+def plot(report: Report, path: Path) -> None:
+    """Left: median (bar) and p99 (tick) per seed case and the envelope; right: time vs N, log-log."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, (ax0, ax1) = plt.subplots(1, 2, figsize=(13, 5))
+    groups = [r.case.name for r in _by(report.seed, "homotopy")] + ["envelope (pooled)"]
+    width = 0.27
+    for i, solver in enumerate(SOLVERS):
+        timings = [r.timing for r in _by(report.seed, solver)] + [_pooled(_by(report.envelope, solver))]
+        xs = np.arange(len(groups)) + (i - 1) * width
+        med = [1e3 * t.median for t in timings]
+        p99 = [1e3 * t.p99 for t in timings]
+        ax0.bar(xs, med, width, label=f"{solver} median")
+        ax0.scatter(xs, p99, marker="_", s=200, color="k", zorder=3, label="p99" if i == 0 else None)
+    ax0.axhline(1e3 * TARGET_MEDIAN, color="r", ls="--", lw=1, label="10 ms target")
+    ax0.set_yscale("log")
+    ax0.set_xticks(np.arange(len(groups)), groups, rotation=25, ha="right")
+    ax0.set_ylabel("wall time per solve [ms]")
+    ax0.set_title("N = 100 (solve_bvp adaptive), same process")
+    ax0.legend(fontsize=8)
+    nodes = np.array([r.nodes for r in report.scaling])
+    for attr, label in (("homotopy", "homotopy"), ("ipopt", "CasADi + IPOPT")):
+        t = np.array([1e3 * getattr(r, attr).median for r in report.scaling])
+        ax1.loglog(nodes, t, "o-", label=f"{label} (slope {slope(report.scaling, attr):.2f})")
+    ax1.loglog(nodes, 1e3 * report.scaling[0].homotopy.median * nodes / nodes[0], "k:", label="linear in N")
+    ax1.set_xlabel("intervals N")
+    ax1.set_ylabel("median wall time per solve [ms]")
+    ax1.set_title("Scaling on Fig. 1")
+    ax1.legend(fontsize=8)
+    ax1.grid(True, which="both", alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def _run_json(run: Run) -> dict:
+    return {
+        "case": run.case.name,
+        "solver": run.solver,
+        "median_s": run.timing.median,
+        "p99_s": run.timing.p99,
+        "repeats": run.timing.n,
+        "converged": run.answer.converged,
+        "wrong": run.wrong,
+        "cost": run.answer.cost,
+        "polished_cost": run.verdict.polished_cost,
+        "gap": run.gap,
+        "work": run.answer.iterations,
+        "flown_bc_error": run.verdict.flown_bc_error,
+        "f_at_answer": run.verdict.f_at_answer,
+    }
+
+
+def to_json(report: Report) -> dict:
+    """Machine-readable summary (the smoke test reads it)."""
+    return {
+        "machine": report.machine,
+        "seed": [_run_json(r) for r in report.seed],
+        "envelope": [_run_json(r) for r in report.envelope],
+        "scaling": [
+            {
+                "nodes": r.nodes,
+                "homotopy_median_s": r.homotopy.median,
+                "homotopy_cost": r.homotopy_cost,
+                "ipopt_median_s": r.ipopt.median,
+                "ipopt_cost": r.ipopt_cost,
+            }
+            for r in report.scaling
+        ],
+        "reference_cost": report.reference.bvp_cost,
+        "targets": [{"text": text, "met": ok} for text, ok in targets(report)[1]],
+    }

@@ -1,0 +1,134 @@
+"""Benchmark entry point: homotopy_core vs CasADi + IPOPT vs scipy solve_bvp (issue 6).
+
+Usage::
+
+    python bench/run.py [--quick] [--out docs/benchmarks.md] [--json FILE]
+
+Writes the markdown report (tables), a PNG next to it and prints the tables. ``--quick``
+runs fewer repeats and cases (the smoke test uses it); its numbers are not the benchmark.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from cases import envelope_cases, seed_cases
+from harness import run_cases
+from machine import load_text, machine_info
+from profiling import breakdown, cprofile_top
+from report import Report, to_json, write_outputs
+from scaling import reference, run_scaling
+from solvers import Bvp, Homotopy, Ipopt
+
+import homotopy_core
+
+
+@dataclass(frozen=True)
+class Config:
+    """Repeats and sizes of one benchmark run."""
+
+    seed_repeats: dict[str, int]
+    envelope_repeats: dict[str, int]
+    envelope_count: int
+    seed_case_count: int
+    scaling_nodes: list[int]
+    scaling_repeats: tuple[int, int]
+    profile_solves: int
+
+
+FULL = Config(
+    seed_repeats={"homotopy": 300, "ipopt": 100, "solve_bvp": 10},
+    envelope_repeats={"homotopy": 10, "ipopt": 3, "solve_bvp": 1},
+    envelope_count=200,
+    seed_case_count=5,
+    scaling_nodes=[25, 50, 100, 200, 400],
+    scaling_repeats=(50, 20),
+    profile_solves=300,
+)
+QUICK = Config(
+    seed_repeats={"homotopy": 5, "ipopt": 3, "solve_bvp": 1},
+    envelope_repeats={"homotopy": 2, "ipopt": 1, "solve_bvp": 1},
+    envelope_count=2,
+    seed_case_count=3,
+    scaling_nodes=[25, 50, 100],
+    scaling_repeats=(3, 2),
+    profile_solves=10,
+)
+
+
+def warm_up_times() -> dict[str, float]:
+    """First-call costs, reported apart from the timed repeats."""
+    case = seed_cases()[0]
+    out = {}
+    t0 = time.perf_counter()
+    Homotopy().solve(case)
+    out["homotopy first solve in process (numba cache load or JIT compile)"] = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    homotopy_core.warm_up()
+    out["homotopy_core.warm_up() after it"] = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    ipopt = Ipopt()
+    out["IPOPT nlpsol build, N = 100 (once per N)"] = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    ipopt.solve(case)
+    out["IPOPT first solve"] = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    Bvp().solve(case)
+    out["solve_bvp first solve"] = time.perf_counter() - t0
+    return out
+
+
+def run(config: Config, command: str) -> Report:
+    """Every part of the benchmark, in order, in this process."""
+    load_start = load_text()
+    print("warm-up ...", flush=True)
+    warm = warm_up_times()
+    solvers = {"homotopy": Homotopy(), "ipopt": Ipopt(), "solve_bvp": Bvp()}
+    print("seed cases ...", flush=True)
+    seed = run_cases(seed_cases()[: config.seed_case_count], solvers, config.seed_repeats)
+    print(f"envelope ({config.envelope_count} cases) ...", flush=True)
+    env = run_cases(envelope_cases(config.envelope_count), solvers, config.envelope_repeats)
+    print("scaling ...", flush=True)
+    fig1 = seed_cases()[0]
+    scal = run_scaling(fig1, config.scaling_nodes, *config.scaling_repeats)
+    ref = reference(fig1)
+    print("profile ...", flush=True)
+    prof = breakdown(fig1, rounds=config.profile_solves)
+    top, total = cprofile_top(fig1, solves=config.profile_solves)
+    machine = machine_info()
+    machine["load average (1, 5, 15 min) at start"] = load_start
+    machine["load average at end"] = load_text()
+    return Report(command, machine, warm, seed, env, scal, ref, prof, top, total)
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Parse arguments, run, write the outputs."""
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--quick", action="store_true", help="few repeats and cases (smoke test)")
+    parser.add_argument("--out", type=Path, default=Path("docs/benchmarks.md"), help="markdown report")
+    parser.add_argument("--json", type=Path, default=None, help="also write a JSON summary here")
+    args = parser.parse_args(argv)
+    command = "python bench/run.py " + " ".join(argv if argv is not None else sys.argv[1:])
+    report = run(QUICK if args.quick else FULL, command.strip())
+    text = write_outputs(report, args.out)
+    print(text)
+    if args.json:
+        args.json.parent.mkdir(parents=True, exist_ok=True)
+        args.json.write_text(json.dumps(to_json(report), indent=1, default=_jsonable))
+    return 0
+
+
+def _jsonable(value: object) -> object:
+    if isinstance(value, np.generic):
+        return value.item()
+    raise TypeError(type(value))
+
+
+if __name__ == "__main__":
+    sys.exit(main())
