@@ -1,0 +1,452 @@
+"""homotopy_guidance_node in its own process, driven over real DDS from this test process.
+
+One node process (module scope, glide downrange, runway off the origin and turned by
+RUNWAY_COURSE) serves the topic, parameter and service tests; the lifecycle and timing tests
+start their own, in a namespace. Every bank_command the shared node sends during the module
+is checked to be finite and within the limits (``test_zz_every_command_was_finite_and_limited``).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+import uuid
+from collections.abc import Callable
+
+import numpy as np
+import pytest
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from homotopy_guidance_msgs.msg import AircraftState, ApproachPath, BankCommand
+from homotopy_guidance_msgs.srv import PlanApproach
+from nav_msgs.msg import Odometry, Path
+from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
+from rcl_interfaces.srv import GetParameters, SetParameters, SetParametersAtomically
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from ros_helpers import RosProcess, RosTestNode
+
+LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+RUNWAY_X, RUNWAY_Y, RUNWAY_COURSE, ELEVATION = 1000.0, -500.0, 0.5, 100.0
+GLIDE_RATIO = 10.0
+MAX_BANK, MAX_ROLL_RATE = math.radians(30.0), math.radians(10.0)
+INPUT_TIMEOUT = 1.0
+NODE_ARGS = {
+    "frame_id": "map", "runway.x": RUNWAY_X, "runway.y": RUNWAY_Y, "runway.course": RUNWAY_COURSE,
+    "runway.elevation": ELEVATION, "downrange.mode": "glide", "glide_ratio": GLIDE_RATIO,
+    "limits.max_bank": MAX_BANK, "limits.max_roll_rate": MAX_ROLL_RATE, "envelope.radius": 20000.0,
+    "input_timeout": INPUT_TIMEOUT, "replan_period": 0.3, "command_rate": 20.0,
+}
+OK, NOT_CONVERGED, INFEASIBLE, INVALID_INPUT, STALE, NO_PLAN = range(6)
+
+
+def ros_args(params: dict, *extra: str) -> list[str]:
+    """``--ros-args -p name:=value ...`` (floats always with a decimal point)."""
+    args = ["--ros-args", *extra]
+    for name, value in params.items():
+        text = repr(float(value)) if isinstance(value, float) else str(value).lower() if isinstance(value, bool) \
+            else str(value)
+        args += ["-p", f"{name}:={text}"]
+    return args
+
+
+def to_enu(xr: float, yr: float, psi_r: float) -> tuple[float, float, float]:
+    """Runway frame (threshold at the origin, landing along +x) -> ENU (x, y, heading)."""
+    c, n = math.cos(RUNWAY_COURSE), math.sin(RUNWAY_COURSE)
+    return RUNWAY_X + c * xr - n * yr, RUNWAY_Y + n * xr + c * yr, psi_r + RUNWAY_COURSE
+
+
+def seconds(stamp) -> float:
+    """builtin_interfaces/Time -> s."""
+    return stamp.sec + stamp.nanosec * 1e-9
+
+
+# Scenarios in the runway frame: (x, y, heading, downrange); height = downrange / GLIDE_RATIO.
+LEFT_BASE = (0.0, 4000.0, math.pi, 9000.0)  # abeam on the left of the runway, downwind: left turns
+RIGHT_BASE = (0.0, -4000.0, math.pi, 9000.0)  # mirrored: right turns
+LONG_RIGHT_BASE = (0.0, -4000.0, math.pi, 12000.0)  # long enough for a left turn within the bank limit
+TOO_SHORT = (0.0, 4000.0, math.pi, 3000.0)  # downrange below the 4 km distance
+TOO_TIGHT = (0.0, 1000.0, math.pi, 3000.0)  # both turns need > 30 deg of bank
+NO_CONVERGENCE = (-3000.0, -2000.0, 0.3, 3700.0)  # barely longer than the distance: residual stays high
+
+
+def state_msg(stamp: float, scenario: tuple = LEFT_BASE, **fields: object) -> AircraftState:
+    """AircraftState for a runway-frame scenario at time ``stamp``; ``fields`` override (frame_id too)."""
+    x, y, heading = to_enu(*scenario[:3])
+    msg = AircraftState(heading=heading, airspeed=60.0, bank_angle=0.0)
+    msg.position.x, msg.position.y, msg.position.z = x, y, ELEVATION + scenario[3] / GLIDE_RATIO
+    msg.header.frame_id = str(fields.pop("frame_id", "map"))
+    sec = math.floor(stamp)
+    msg.header.stamp.sec, msg.header.stamp.nanosec = sec, min(round((stamp - sec) * 1e9), 999_999_999)
+    for name, value in fields.items():
+        target = msg.position if name in ("x", "y", "z") else msg
+        setattr(target, name, value)
+    return msg
+
+
+def odom_msg(stamp: float, scenario: tuple, quaternion_scale: float = 1.0,
+             quaternion: tuple | None = None, speed: float = 60.0) -> Odometry:
+    """Odometry (REP-105: pose in map, twist in base_link) for a scenario."""
+    x, y, heading = to_enu(*scenario[:3])
+    msg = Odometry(child_frame_id="base_link")
+    msg.header = state_msg(stamp, scenario).header
+    p = msg.pose.pose
+    p.position.x, p.position.y, p.position.z = x, y, ELEVATION + scenario[3] / GLIDE_RATIO
+    w, z = quaternion or (math.cos(heading / 2), math.sin(heading / 2))
+    p.orientation.w, p.orientation.z = w * quaternion_scale, z * quaternion_scale
+    # Body frame (child_frame_id): forward and sinking; the speed is the norm.
+    msg.twist.twist.linear.x, msg.twist.twist.linear.z = speed * 0.8, -speed * 0.6
+    return msg
+
+
+class Probe:
+    """The test side of one guidance node: its outputs collected, its inputs published."""
+
+    def __init__(self, helper: RosTestNode, process: RosProcess, ns: str = "") -> None:
+        self.helper, self.process, self.ns = helper, process, ns
+        node = helper.node
+        self.paths: list[ApproachPath] = helper.collect(ApproachPath, f"{ns}/approach_path", LATCHED)
+        self.nav_paths: list[Path] = helper.collect(Path, f"{ns}/path", LATCHED)
+        self.commands: list[BankCommand] = helper.collect(BankCommand, f"{ns}/bank_command")
+        self.diagnostics: list[DiagnosticStatus] = []
+        name = f"{ns}/homotopy_guidance"
+        node.create_subscription(DiagnosticArray, "/diagnostics", lambda m: self.diagnostics.extend(
+            s for s in m.status if s.hardware_id == name), 50)
+        self.state_pub = node.create_publisher(AircraftState, f"{ns}/aircraft_state", 10)
+        self.odom_pub = node.create_publisher(Odometry, f"{ns}/odom", 10)
+        self.node_name = name
+
+    def now(self) -> float:
+        return time.time()
+
+    def wait(self, predicate: Callable[[], object], what: str, timeout: float = 15.0) -> object:
+        return self.helper.spin_until(predicate, timeout, what, [self.process])
+
+    def drive(self, make: Callable[[float], object], until: Callable[[], object], what: str,
+              timeout: float = 15.0, period: float = 0.1) -> object:
+        """Publish ``make(now)`` every ``period`` (AircraftState or Odometry) until ``until()``."""
+        def publish() -> None:
+            msg = make(self.now())
+            (self.odom_pub if isinstance(msg, Odometry) else self.state_pub).publish(msg)
+
+        timer = self.helper.node.create_timer(period, publish)
+        try:
+            publish()
+            return self.wait(until, what, timeout)
+        finally:
+            self.helper.node.destroy_timer(timer)
+
+    def plan_after(self, t0: float, status: int | None = None) -> ApproachPath | None:
+        """The newest approach_path planned from a state stamped at or after t0 (and with ``status``)."""
+        for msg in reversed(self.paths):
+            if seconds(msg.header.stamp) >= t0 - 1e-6 and (status is None or msg.status == status):
+                return msg
+        return None
+
+    def command_after(self, index: int, status: int) -> BankCommand | None:
+        return next((c for c in self.commands[index:] if c.status == status), None)
+
+    def settle(self, scenario: tuple = LEFT_BASE) -> ApproachPath:
+        """Drive a valid scenario until it is planned OK and commanded with status OK."""
+        t0, n = self.now(), len(self.commands)
+        plan = self.drive(lambda t: state_msg(t, scenario), lambda: self.plan_after(t0, OK) and
+                          self.command_after(n, OK) and self.plan_after(t0, OK), f"an OK plan of {scenario}")
+        return plan
+
+    def diag_after(self, index: int, predicate: Callable[[dict], bool]) -> dict | None:
+        for status in self.diagnostics[index:]:
+            values = {kv.key: kv.value for kv in status.values}
+            values["level"], values["message"] = status.level, status.message
+            if predicate(values):
+                return values
+        return None
+
+
+@pytest.fixture(scope="module")
+def module_node(ros_env, tmp_path_factory, rclpy_context):
+    """The shared guidance node process and a probe attached to it."""
+    log = tmp_path_factory.mktemp("guidance") / "homotopy_guidance_node.log"
+    process = RosProcess("homotopy_guidance_node", ros_args(NODE_ARGS), ros_env, log)
+    node = Node(f"test_node_{uuid.uuid4().hex[:8]}", context=rclpy_context)
+    executor = SingleThreadedExecutor(context=rclpy_context)
+    probe = Probe(RosTestNode(node, executor), process)
+    probe.wait(lambda: probe.commands, "the first bank_command of the node", timeout=30.0)
+    yield probe
+    executor.shutdown()
+    node.destroy_node()
+    assert process.stop() == 0, process.output()
+
+
+def assert_ends_at_threshold(path: ApproachPath) -> None:
+    assert len(path.x) == len(path.y) == len(path.heading) == len(path.arc_length) > 10
+    assert math.hypot(path.x[-1] - RUNWAY_X, path.y[-1] - RUNWAY_Y) < 1.0
+    assert abs(math.remainder(path.heading[-1] - RUNWAY_COURSE, 2 * math.pi)) < 1e-3
+    assert path.arc_length[-1] == pytest.approx(path.downrange, rel=1e-9)
+
+
+def test_plan_ends_at_threshold_along_the_course(module_node):
+    probe = module_node
+    plan = probe.settle(LEFT_BASE)
+    assert plan.status == OK and plan.message == "ok"
+    assert plan.header.frame_id == "map"
+    assert plan.downrange == pytest.approx(LEFT_BASE[3])
+    assert_ends_at_threshold(plan)
+    x0, y0, heading0 = to_enu(*LEFT_BASE[:3])
+    assert (plan.x[0], plan.y[0]) == (pytest.approx(x0, abs=1e-6), pytest.approx(y0, abs=1e-6))
+    assert abs(math.remainder(plan.heading[0] - heading0, 2 * math.pi)) < 1e-9
+    assert max(abs(b) for b in plan.bank_angle) <= MAX_BANK
+    assert 0.0 < plan.solve_time < 0.5 and plan.linear_solves > 0 and plan.residual_norm < 1e-6
+    nav = probe.wait(lambda: probe.nav_paths and len(probe.nav_paths[-1].poses) == len(plan.x) and
+                     probe.nav_paths[-1].poses[-1].pose.position.x == plan.x[-1] and probe.nav_paths[-1],
+                     "the nav_msgs/Path of the plan")
+    assert nav.header.frame_id == "map"
+    q = nav.poses[-1].pose.orientation
+    assert 2 * math.atan2(q.z, q.w) == pytest.approx(plan.heading[-1], abs=1e-9)
+    assert nav.poses[0].pose.position.z == ELEVATION
+
+
+@pytest.mark.parametrize("scenario, turn, bank_sign", [(LEFT_BASE, 1, -1.0), (RIGHT_BASE, -1, 1.0)],
+                         ids=["left-hand", "right-hand"])
+def test_turn_direction_sets_the_signs_of_curvature_and_bank(module_node, scenario, turn, bank_sign):
+    probe = module_node
+    plan = probe.settle(scenario)
+    assert plan.turn_direction == turn
+    assert_ends_at_threshold(plan)
+    curvature, bank = np.array(plan.curvature), np.array(plan.bank_angle)
+    peak = int(np.argmax(np.abs(curvature)))
+    assert np.sign(curvature[peak]) == turn  # left = counter-clockwise = positive curvature
+    assert np.sign(bank[peak]) == bank_sign  # REP-103 roll: right wing down positive
+    assert np.all(curvature * turn >= -1e-12) and np.all(bank * bank_sign >= -1e-12)
+    # Fly along: commands from a state a third of the way down the path bank the same way.
+    i = len(plan.x) // 3
+    third = (plan.x[i], plan.y[i], plan.heading[i])
+
+    def along(t: float) -> AircraftState:
+        msg = state_msg(t, scenario, heading=third[2])
+        msg.position.x, msg.position.y = third[0], third[1]
+        return msg
+
+    n = len(probe.commands)
+    cmd = probe.drive(along, lambda: next((c for c in probe.commands[n:] if c.status == OK and
+                                           abs(c.bank_angle) > math.radians(2)), None), "a banked command")
+    assert np.sign(cmd.bank_angle) == bank_sign
+    assert abs(cmd.bank_angle) <= MAX_BANK
+    assert 0.0 < cmd.remaining_downrange < plan.downrange
+
+
+def test_odometry_drives_the_planner(module_node):
+    probe = module_node
+    t0 = probe.now()
+    # A non-unit quaternion (x3) must be normalised; the speed is the norm of the body twist.
+    plan = probe.drive(lambda t: odom_msg(t, RIGHT_BASE, quaternion_scale=3.0),
+                       lambda: probe.plan_after(t0, OK), "a plan from odometry")
+    assert plan.turn_direction == -1
+    assert_ends_at_threshold(plan)
+    x0, y0, heading0 = to_enu(*RIGHT_BASE[:3])
+    assert (plan.x[0], plan.y[0]) == (pytest.approx(x0, abs=1e-6), pytest.approx(y0, abs=1e-6))
+    assert abs(math.remainder(plan.heading[0] - heading0, 2 * math.pi)) < 1e-9
+
+
+BAD_INPUTS = {
+    "nan position": (lambda t: state_msg(t, x=math.nan), "non-finite"),
+    "inf airspeed": (lambda t: state_msg(t, airspeed=math.inf), "non-finite"),
+    "nan heading": (lambda t: state_msg(t, heading=math.nan), "non-finite"),
+    "-inf bank": (lambda t: state_msg(t, bank_angle=-math.inf), "non-finite"),
+    "zero airspeed": (lambda t: state_msg(t, airspeed=0.0), "not positive"),
+    "negative airspeed": (lambda t: state_msg(t, airspeed=-5.0), "not positive"),
+    "unknown frame_id": (lambda t: state_msg(t, frame_id="odom_ned"), "unknown frame_id"),
+    "empty frame_id": (lambda t: state_msg(t, frame_id=""), "unknown frame_id"),
+    "stamp backwards": (lambda t: state_msg(t - 30.0), "went backwards"),
+    "stamp in the future": (lambda t: state_msg(t + 3600.0), "in the future"),
+    "beyond the envelope": (lambda t: state_msg(t, x=RUNWAY_X + 25000.0), "beyond the envelope"),
+    "odom zero quaternion": (lambda t: odom_msg(t, LEFT_BASE, quaternion=(0.0, 0.0)), "zero orientation"),
+    "odom nan quaternion": (lambda t: odom_msg(t, LEFT_BASE, quaternion=(math.nan, 1.0)), "non-finite orientation"),
+    "odom zero twist": (lambda t: odom_msg(t, LEFT_BASE, speed=0.0), "not positive"),
+}
+
+
+@pytest.mark.parametrize("kind", list(BAD_INPUTS))
+def test_bad_input_is_rejected_with_a_reason(module_node, kind):
+    probe = module_node
+    make, reason = BAD_INPUTS[kind]
+    plan = probe.settle(LEFT_BASE)
+    rejections = int(probe.diag_after(len(probe.diagnostics) - 1, lambda v: True)["rejections"])
+    n_diag, n_cmd, n_paths = len(probe.diagnostics), len(probe.commands), len(probe.paths)
+    diag = probe.drive(make, lambda: probe.diag_after(n_diag, lambda v: v["level"] == DiagnosticStatus.WARN and
+                                                       v["message"].startswith("INVALID_INPUT")),
+                       "a WARN diagnostic of the rejection")
+    assert reason in diag["last rejection"] and reason in diag["message"]
+    assert int(diag["rejections"]) > rejections
+    cmd = probe.wait(lambda: probe.command_after(n_cmd, INVALID_INPUT), "an INVALID_INPUT bank_command")
+    assert math.isfinite(cmd.bank_angle) and abs(cmd.bank_angle) <= MAX_BANK
+    # Rejected input is never planned from: no approach_path came of it, the plan in force stands.
+    assert all(seconds(p.header.stamp) <= seconds(plan.header.stamp) + 1.0 for p in probe.paths[n_paths:])
+    probe.process.check_alive()
+    probe.settle(LEFT_BASE)  # and a valid state afterwards is planned again
+
+
+@pytest.mark.parametrize("scenario, status, reason", [
+    (TOO_SHORT, INFEASIBLE, "not longer than the distance"),
+    (TOO_TIGHT, INFEASIBLE, "deg bank > limit"),
+    (NO_CONVERGENCE, NOT_CONVERGED, "residual above tolerance"),
+], ids=["downrange shorter than the distance", "needs more bank than allowed", "does not converge"])
+def test_planning_failure_keeps_the_plan_in_force(module_node, scenario, status, reason):
+    probe = module_node
+    in_force = probe.settle(LEFT_BASE)
+    t0, n_cmd, n_diag = probe.now(), len(probe.commands), len(probe.diagnostics)
+    failed = probe.drive(lambda t: state_msg(t, scenario), lambda: probe.plan_after(t0, status),
+                         f"a {status} approach_path")
+    assert reason in failed.message
+    assert (failed.x, failed.y, failed.bank_angle) == (in_force.x, in_force.y, in_force.bank_angle)
+    assert failed.downrange == in_force.downrange and failed.turn_direction == in_force.turn_direction
+    assert all(p.status == status for p in probe.paths if seconds(p.header.stamp) >= t0 - 1e-6)
+    cmd = probe.wait(lambda: probe.command_after(n_cmd, status), "a bank_command with the failure status")
+    assert math.isfinite(cmd.bank_angle) and abs(cmd.bank_angle) <= MAX_BANK
+    name = {INFEASIBLE: "INFEASIBLE", NOT_CONVERGED: "NOT_CONVERGED"}[status]
+    probe.wait(lambda: probe.diag_after(n_diag, lambda v: v["solver status"] == name and reason in
+                                        v["solver message"]), "the failure on /diagnostics")
+    probe.process.check_alive()
+
+
+def test_stale_input_levels_the_wings_and_recovers(module_node):
+    probe = module_node
+    probe.settle(LEFT_BASE)
+    stopped, n_cmd, n_diag = time.monotonic(), len(probe.commands), len(probe.diagnostics)
+    cmd = probe.wait(lambda: probe.command_after(n_cmd, STALE), "a STALE bank_command", timeout=2 * INPUT_TIMEOUT + 1)
+    assert time.monotonic() - stopped < 2 * INPUT_TIMEOUT
+    assert (cmd.bank_angle, cmd.bank_rate) == (0.0, 0.0)
+    after = len(probe.commands)
+    probe.wait(lambda: len(probe.commands) > after + 3, "more commands")
+    assert all(c.status == STALE and c.bank_angle == 0.0 for c in probe.commands[after:])
+    probe.wait(lambda: probe.diag_after(n_diag, lambda v: v["level"] == DiagnosticStatus.STALE and
+                                        float(v["input age [s]"]) > INPUT_TIMEOUT), "STALE on /diagnostics")
+    probe.settle(LEFT_BASE)
+
+
+def test_late_subscriber_gets_the_latched_plan(module_node):
+    probe = module_node
+    plan = probe.settle(RIGHT_BASE)
+    probe.wait(lambda: probe.nav_paths and probe.nav_paths[-1].poses[0].pose.position.x == plan.x[0],
+               "the nav path of the plan")
+    late = probe.helper.collect(ApproachPath, "/approach_path", LATCHED)
+    late_nav = probe.helper.collect(Path, "/path", LATCHED)
+    probe.wait(lambda: late and late_nav, "the latched approach_path and path")
+    assert late[-1] == probe.paths[-1]
+    assert late[-1].x == plan.x and late[-1].turn_direction == -1
+    assert late_nav[-1].poses[-1].pose.position.x == plan.x[-1]
+
+
+def latched_now(probe: Probe) -> ApproachPath:
+    """What a new subscriber to approach_path receives now."""
+    got = probe.helper.collect(ApproachPath, "/approach_path", LATCHED)
+    return probe.wait(lambda: got and got[-1], "the latched approach_path")
+
+
+def test_plan_approach_service_leaves_the_plan_in_force(module_node):
+    probe = module_node
+    in_force = probe.settle(LEFT_BASE)
+    client = probe.helper.node.create_client(PlanApproach, "/plan_approach")
+    n_paths = len(probe.paths)
+    request = PlanApproach.Request(state=state_msg(probe.now(), RIGHT_BASE), downrange=12000.0,
+                                   turn=PlanApproach.Request.TURN_LEFT)
+    response = probe.helper.call(client, request, processes=[probe.process])
+    path = response.path
+    assert path.status == OK, path.message
+    assert path.turn_direction == 1 and path.downrange == pytest.approx(12000.0)
+    assert_ends_at_threshold(path)
+    assert path.header == request.state.header
+    auto = probe.helper.call(client, PlanApproach.Request(state=state_msg(probe.now(), RIGHT_BASE)),
+                             processes=[probe.process]).path
+    assert auto.status == OK and auto.turn_direction == -1 and auto.downrange == pytest.approx(RIGHT_BASE[3])
+    bad = probe.helper.call(client, PlanApproach.Request(state=state_msg(probe.now(), RIGHT_BASE), turn=7),
+                            processes=[probe.process]).path
+    assert bad.status == INVALID_INPUT and "turn" in bad.message
+    short = probe.helper.call(client, PlanApproach.Request(state=state_msg(probe.now(), TOO_SHORT)),
+                              processes=[probe.process]).path
+    assert short.status == INFEASIBLE and len(short.x) == 0
+    assert len(probe.paths) == n_paths  # the service published nothing
+    latched = latched_now(probe)
+    assert latched.x == in_force.x and latched.turn_direction == in_force.turn_direction == 1
+
+
+def parameter(name: str, value: object) -> Parameter:
+    kinds = {bool: ("bool_value", ParameterType.PARAMETER_BOOL), int: ("integer_value", ParameterType.PARAMETER_INTEGER),
+             float: ("double_value", ParameterType.PARAMETER_DOUBLE),
+             str: ("string_value", ParameterType.PARAMETER_STRING)}
+    field, kind = kinds[type(value)]
+    return Parameter(name=name, value=ParameterValue(type=kind, **{field: value}))
+
+
+def get_parameters(probe: Probe, names: list[str]) -> list[object]:
+    client = probe.helper.node.create_client(GetParameters, f"{probe.node_name}/get_parameters")
+    values = probe.helper.call(client, GetParameters.Request(names=names), processes=[probe.process]).values
+    fields = {ParameterType.PARAMETER_BOOL: "bool_value", ParameterType.PARAMETER_INTEGER: "integer_value",
+              ParameterType.PARAMETER_DOUBLE: "double_value", ParameterType.PARAMETER_STRING: "string_value"}
+    return [getattr(v, fields[v.type]) for v in values]
+
+
+REJECTED_SETS = {
+    "out of range": ([("limits.max_bank", 2.0)], "out of range"),
+    "out of range (int)": ([("solver.steps", 0)], "out of range"),
+    "nan": ([("runway.x", math.nan)], "out of range"),
+    "wrong type (string for double)": ([("runway.x", "far")], "Wrong parameter type"),
+    "wrong type (double for integer)": ([("solver.steps", 2.5)], "Wrong parameter type"),
+    "unknown turn": ([("turn", "sideways")], "turn must be one of"),
+    "unknown downrange mode": ([("downrange.mode", "ballistic")], "downrange.mode must be one of"),
+    "empty frame": ([("frame_id", "")], "frame_id"),
+    "inconsistent timeout and rate": ([("input_timeout", 0.05)], "two command periods"),
+    "configure-time only while active": ([("solver.nodes", 200)], "only be changed while unconfigured"),
+    "atomic: one bad value spoils the set": ([("turn", "right"), ("limits.max_bank", 5.0)], "out of range"),
+}
+
+
+@pytest.mark.parametrize("kind", list(REJECTED_SETS))
+def test_invalid_parameter_set_is_rejected_and_changes_nothing(module_node, kind):
+    probe = module_node
+    changes, reason = REJECTED_SETS[kind]
+    names = [p.name for p in (parameter(n, v) for n, v in changes)] + ["turn", "limits.max_bank"]
+    before = get_parameters(probe, names)
+    in_force = probe.settle(LEFT_BASE)
+    probe.wait(lambda: latched_now(probe).header == in_force.header, "the plan in force latched")
+    client = probe.helper.node.create_client(SetParametersAtomically, f"{probe.node_name}/set_parameters_atomically")
+    request = SetParametersAtomically.Request(parameters=[parameter(n, v) for n, v in changes])
+    result = probe.helper.call(client, request, processes=[probe.process]).result
+    assert not result.successful
+    assert reason in result.reason
+    assert get_parameters(probe, names) == before
+    latched = latched_now(probe)
+    assert latched.header == in_force.header and latched.x == in_force.x
+    probe.settle(LEFT_BASE)
+
+
+def test_valid_parameter_set_takes_effect(module_node):
+    probe = module_node
+    client = probe.helper.node.create_client(SetParameters, f"{probe.node_name}/set_parameters")
+    try:
+        result = probe.helper.call(client, SetParameters.Request(parameters=[parameter("turn", "left")]),
+                                   processes=[probe.process]).results[0]
+        assert result.successful, result.reason
+        t0 = probe.now()
+        plan = probe.drive(lambda t: state_msg(t, LONG_RIGHT_BASE), lambda: probe.plan_after(t0, OK),
+                           "a forced left-hand plan")
+        assert plan.turn_direction == 1  # right would be natural (and cheaper) here
+    finally:
+        probe.helper.call(client, SetParameters.Request(parameters=[parameter("turn", "auto")]),
+                          processes=[probe.process])
+    assert probe.settle(LONG_RIGHT_BASE).turn_direction == -1
+
+
+def test_zz_every_command_was_finite_and_limited(module_node):
+    """Runs last (file order): every bank_command and OK approach_path the shared node sent."""
+    probe = module_node
+    assert len(probe.commands) > 200
+    for c in probe.commands:
+        assert math.isfinite(c.bank_angle) and math.isfinite(c.bank_rate) and math.isfinite(c.remaining_downrange)
+        assert abs(c.bank_angle) <= MAX_BANK + 1e-12 and abs(c.bank_rate) <= MAX_ROLL_RATE + 1e-12
+        assert c.status in range(6)
+    for p in probe.paths:
+        if p.status == OK:
+            assert np.all(np.isfinite(p.x)) and np.all(np.isfinite(p.bank_angle))
+            assert np.max(np.abs(p.bank_angle)) <= MAX_BANK
+    seen = {c.status for c in probe.commands}
+    assert {OK, INVALID_INPUT, STALE, INFEASIBLE, NOT_CONVERGED} <= seen
