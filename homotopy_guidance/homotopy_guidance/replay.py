@@ -1,0 +1,683 @@
+"""Replay recorded aircraft states through the guidance, offline or through the live node over DDS.
+
+``homotopy_guidance_replay INPUT_BAG [--out OUTPUT_BAG] [--rate R] [--offline] [--no-spawn]
+[--json] [--report FILE.png] [--params FILE.yaml] [--topic NAME]``
+
+Both modes drive :class:`homotopy_guidance.planner.Guidance` with one and the same sequence of
+calls, so for the same input bag and parameters they make the same plans (tests check this):
+
+* The clock takes the bag times ``t_k`` of the messages, in order (``/clock`` in live mode).
+* After the clock has moved to ``t_k`` the planner looks at the latest sample:
+  ``due(t_k)`` -> ``plan`` (the sample before may have become due because the replan period
+  elapsed). Then sample ``k`` is accepted at ``t_k`` and ``due(t_k)`` -> ``plan`` again.
+* Bank commands are computed at the node's command rate on the bag-time grid.
+
+Offline (``--offline``) these calls are made directly, without DDS. Live, the replay publishes
+``/clock`` and the states to ``homotopy_guidance_node`` (spawned with ``use_sim_time:=true``, or
+already running with ``--no-spawn``) in lock-step, so the node's planning thread (woken by every
+accepted sample and every idle period, planning only the latest due sample) sees exactly that
+sequence:
+
+1. publish ``/clock`` = ``t_k`` until a ``bank_command`` stamped ``t_k`` shows the node's clock
+   is there (the command timer fires on the jump; ``/clock`` is best effort, so it is re-sent);
+2. a mirror ``Guidance`` in the replay predicts whether the sample before is now due; if so, wait
+   for the node's ``approach_path`` of it (the node's worker finds it on its idle wake-up);
+3. publish sample ``k``; if the mirror predicts a plan from it, wait for its ``approach_path``
+   before going on. A sample the mirror does not plan from needs no wait: whenever the node's
+   worker looks at it, clock and latest sample are those of the mirror, and the next clock step
+   is covered by step 2.
+
+So the node's planner never sees a (clock, latest sample) pair the mirror did not see, and a plan
+is never skipped or made from another sample because a solve was slow. ``--rate R`` caps the pace
+at R x real time (0: as fast as the lock-step allows). Every ``approach_path``, ``bank_command``
+and ``/diagnostics`` message the node publishes is recorded into OUTPUT_BAG (mcap, bag time =
+sim time). Offline, the same three topics are written from the same conversions the node uses.
+
+Exit codes: 0 done, 2 bad input (bag, parameters), 1 the live node failed.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import statistics
+import sys
+import time
+from collections.abc import Callable, Iterable, Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yaml
+
+from homotopy_guidance.bags import (
+    BagError,
+    OutputBag,
+    output_bag_for_replay,
+    read_states,
+)
+from homotopy_guidance.planner import (
+    Command,
+    Guidance,
+    Plan,
+    Planner,
+    StateSample,
+    Status,
+)
+
+NS = 1_000_000_000
+
+
+# ------------------------------------------------------------------------------ parameters
+def flatten(tree: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
+    """Nested ROS parameter dicts -> dotted names."""
+    flat: dict[str, Any] = {}
+    for key, value in tree.items():
+        name = f"{prefix}{key}"
+        if isinstance(value, Mapping):
+            flat.update(flatten(value, name + "."))
+        else:
+            flat[name] = value
+    return flat
+
+
+def params_from_file(path: str | Path | None) -> dict[str, Any]:
+    """Parameter values of ``homotopy_guidance`` (or ``/**``) in a ROS 2 params file; {} for None."""
+    if path is None:
+        return {}
+    try:
+        data = yaml.safe_load(Path(path).read_text()) or {}
+    except (OSError, yaml.YAMLError) as err:
+        raise BagError(f"cannot read the params file {path}: {err}") from err
+    values: dict[str, Any] = {}
+    for node_name in ("/**", "homotopy_guidance", "/homotopy_guidance"):
+        section = data.get(node_name, {}) if isinstance(data, dict) else {}
+        values.update(flatten(section.get("ros__parameters", {}) if isinstance(section, dict) else {}))
+    if not values:
+        raise BagError(f"{path}: no homotopy_guidance ros__parameters")
+    return values
+
+
+def settings_from(values: Mapping[str, Any]) -> Any:
+    """The node's validated Settings from parameter overrides on top of the node's defaults."""
+    from homotopy_guidance.node import PARAMS, Settings
+
+    merged = {p.name: p.default for p in PARAMS}
+    for name, value in values.items():
+        if name in merged and name != "use_sim_time":
+            default = merged[name]
+            merged[name] = float(value) if isinstance(default, float) and isinstance(value, int) else value
+    settings = Settings.from_values(merged)
+    reason = settings.invalid_reason()
+    if reason:
+        raise BagError(f"invalid parameters: {reason}")
+    return settings
+
+
+def new_guidance(settings: Any) -> Guidance:
+    """The Guidance the node builds in on_configure (planner warmed up)."""
+    planner = Planner(settings.guidance)
+    planner.warm_up()
+    return Guidance(planner, settings.replan_period, settings.input_timeout)
+
+
+# ------------------------------------------------------------------------------ the schedule
+@dataclass
+class Record:
+    """What a replay produced (both modes)."""
+
+    messages: int = 0
+    rejected: int = 0
+    plans: list[Plan] = field(default_factory=list)
+    """Planning attempts in order (live: from the node's approach_path messages)."""
+    paths: list[Any] = field(default_factory=list)
+    """approach_path messages (rclpy) in order."""
+    commands: list[tuple[float, float, int]] = field(default_factory=list)
+    """(time s, bank_angle rad, status) of every bank command."""
+    states: list[StateSample] = field(default_factory=list)
+
+
+class Schedule:
+    """The call sequence both modes share (module docstring); ``on_plan`` sees each attempt."""
+
+    def __init__(self, guidance: Guidance, command_rate: float, on_plan: Callable[[Plan, float], None]) -> None:
+        self.guidance = guidance
+        self.period_ns = round(NS / command_rate)
+        self.on_plan = on_plan
+        self.next_tick_ns: int | None = None
+
+    def clock(self, t_ns: int) -> Plan | None:
+        """The clock moved to ``t_ns``: plan from the latest sample if it became due."""
+        return self._plan_if_due(t_ns * 1e-9)
+
+    def sample(self, t_ns: int, sample: StateSample | str) -> tuple[str, Plan | None]:
+        """Sample received at ``t_ns``: (rejection reason or '', the plan it caused or None)."""
+        now = t_ns * 1e-9
+        reason = self.guidance.reject(sample) if isinstance(sample, str) else self.guidance.accept(sample, now)
+        return reason, (None if reason else self._plan_if_due(now))
+
+    def ticks(self, until_ns: int) -> list[int]:
+        """Command times (ns) on the bag-time grid up to ``until_ns``."""
+        if self.next_tick_ns is None:
+            self.next_tick_ns = -(-until_ns // self.period_ns) * self.period_ns
+        due = []
+        while self.next_tick_ns <= until_ns:
+            due.append(self.next_tick_ns)
+            self.next_tick_ns += self.period_ns
+        return due
+
+    def _plan_if_due(self, now: float) -> Plan | None:
+        s = self.guidance.due(now)
+        if s is None:
+            return None
+        p = self.guidance.plan(s, now)
+        self.on_plan(p, now)
+        return p
+
+
+# ------------------------------------------------------------------------------ offline
+def run_offline(samples: list[tuple[int, StateSample | str]], settings: Any, out: OutputBag | None = None,
+                progress: Callable[[int, int], None] | None = None) -> Record:
+    """Feed the samples in bag time through Guidance (no DDS); write the node's outputs to ``out``."""
+    from homotopy_guidance import conversions
+
+    guidance, rec = new_guidance(settings), Record()
+    frame = settings.guidance.frame_id
+    name = "homotopy_guidance"
+
+    def on_plan(p: Plan, now: float) -> None:
+        msg = conversions.approach_path(p, guidance.plan_in_force)
+        rec.plans.append(p)
+        rec.paths.append(msg)
+        t_ns = round(now * NS)
+        _write(out, "approach_path", t_ns, msg)
+        _write(out, "/diagnostics", t_ns, _diagnostics(conversions, name, guidance, now))
+
+    schedule = Schedule(guidance, settings.command_rate, on_plan)
+    for i, (t_ns, sample) in enumerate(samples):
+        for tick in schedule.ticks(t_ns):
+            _offline_command(guidance, rec, out, tick, frame)
+        schedule.clock(t_ns)
+        reason, _ = schedule.sample(t_ns, sample)
+        rec.messages += 1
+        if reason:
+            rec.rejected += 1
+            _write(out, "/diagnostics", t_ns, _diagnostics(conversions, name, guidance, t_ns * 1e-9))
+        else:
+            rec.states.append(sample)
+        if progress is not None:
+            progress(i + 1, len(samples))
+    return rec
+
+
+def _offline_command(guidance: Guidance, rec: Record, out: OutputBag | None, tick_ns: int, frame: str) -> None:
+    from homotopy_guidance import conversions
+
+    now = tick_ns * 1e-9
+    cmd: Command = guidance.command(now)
+    rec.commands.append((now, cmd.bank_angle, int(cmd.status)))
+    _write(out, "bank_command", tick_ns, conversions.bank_command(cmd, conversions.to_stamp(now), frame))
+
+
+def _diagnostics(conversions: Any, name: str, g: Guidance, now: float) -> Any:
+    return conversions.diagnostics(name, conversions.to_stamp(now), g.command(now), g.last_attempt, g.input_age(now),
+                                   g.rejections, g.last_rejection)
+
+
+def _write(out: OutputBag | None, topic: str, t_ns: int, msg: Any) -> None:
+    """Serialise an rclpy message (CDR, exactly what DDS carries) into the output bag."""
+    if out is not None:
+        from rclpy.serialization import serialize_message
+
+        out.write_raw(topic, t_ns, serialize_message(msg))
+
+
+# ------------------------------------------------------------------------------ summary
+def summarize(rec: Record, mode: str, bag: str, topic: str) -> dict[str, Any]:
+    """The replay summary (printed, or as JSON)."""
+    statuses: dict[str, int] = {}
+    for p in rec.plans:
+        statuses[p.status.name] = statuses.get(p.status.name, 0) + 1
+    solve = [p.solve_time for p in rec.plans]
+    banks = [abs(b) for _, b, _ in rec.commands if math.isfinite(b)]
+    return {
+        "mode": mode, "input": bag, "topic": topic, "messages": rec.messages, "rejected": rec.rejected,
+        "plans": len(rec.plans), "statuses": statuses,
+        "solve_time_median_s": statistics.median(solve) if solve else None,
+        "solve_time_max_s": max(solve) if solve else None,
+        "commands": len(rec.commands),
+        "max_abs_bank_rad": max(banks) if banks else 0.0,
+        "max_abs_bank_deg": math.degrees(max(banks)) if banks else 0.0,
+    }
+
+
+def print_summary(s: dict[str, Any]) -> None:
+    """Human-readable summary on stdout."""
+    def ms(v: float | None) -> str:
+        return "n/a" if v is None else f"{v * 1e3:.1f} ms"
+
+    statuses = ", ".join(f"{k} {v}" for k, v in sorted(s["statuses"].items())) or "none"
+    print(f"replay ({s['mode']}) of {s['input']} [{s['topic']}]")
+    print(f"  messages read   {s['messages']} ({s['rejected']} rejected)")
+    print(f"  plans           {s['plans']} ({statuses})")
+    print(f"  solve time      median {ms(s['solve_time_median_s'])}, max {ms(s['solve_time_max_s'])}")
+    print(f"  bank commands   {s['commands']}, max |bank| {s['max_abs_bank_deg']:.2f} deg")
+
+
+class Progress:
+    """A one-line progress indicator on stderr for long inputs (silent below ``minimum`` items)."""
+
+    def __init__(self, label: str, minimum: int = 200, enabled: bool = True) -> None:
+        self.label, self.minimum, self.enabled = label, minimum, enabled
+        self._last = 0.0
+
+    def __call__(self, done: int, total: int) -> None:
+        if not self.enabled or total < self.minimum:
+            return
+        now = time.monotonic()
+        if done < total and now - self._last < 0.5:
+            return
+        self._last = now
+        end = "\n" if done >= total else ""
+        print(f"\r{self.label}: {done}/{total} ({100.0 * done / max(total, 1):.0f}%)", end=end, file=sys.stderr,
+              flush=True)
+
+
+# ------------------------------------------------------------------------------ CLI
+def parse_args(args: list[str] | None) -> argparse.Namespace:
+    p = argparse.ArgumentParser(prog="homotopy_guidance_replay", description=__doc__.split("\n\n")[0])
+    p.add_argument("input", help="rosbag2 directory or .mcap/.db3 file with AircraftState or Odometry")
+    p.add_argument("--out", help="output bag (mcap) of approach_path, bank_command, /diagnostics")
+    p.add_argument("--rate", type=float, default=1.0, help="live pace, x real time (0: as fast as possible)")
+    p.add_argument("--offline", action="store_true", help="no DDS: drive the planning code directly")
+    p.add_argument("--no-spawn", action="store_true", help="live: use a running homotopy_guidance_node")
+    p.add_argument("--json", action="store_true", help="print the summary as JSON")
+    p.add_argument("--report", help="write a PNG report (track, plans, bank command)")
+    p.add_argument("--params", help="ROS 2 params file for the guidance (same as the node's)")
+    p.add_argument("--topic", default="", help="input topic (default: the first usable one)")
+    p.add_argument("--storage", default="mcap", choices=("mcap", "sqlite3"), help="output storage")
+    p.add_argument("--timeout", type=float, default=30.0, help="live: seconds to wait for the node")
+    return p.parse_args(args)
+
+
+def main(args: list[str] | None = None) -> int:
+    """Console script ``homotopy_guidance_replay``."""
+    ns = parse_args(args)
+    progress = Progress("replay", enabled=not ns.json or sys.stderr.isatty())
+    out = None
+    try:
+        values = params_from_file(ns.params)
+        settings = settings_from(values)
+        stream = read_states(ns.input, ns.topic, Progress("reading", enabled=progress.enabled))
+        out = output_bag_for_replay(ns.out, ns.storage) if ns.out else None
+        if ns.offline:
+            rec = run_offline(stream.samples, settings, out, progress)
+        else:
+            rec = run_live(stream, settings, ns, out, progress)
+    except BagError as err:
+        print(f"homotopy_guidance_replay: error: {err}", file=sys.stderr)
+        return 2
+    except LiveError as err:
+        print(f"homotopy_guidance_replay: live replay failed: {err}", file=sys.stderr)
+        return 1
+    finally:
+        if out is not None:
+            out.close()
+    summary = summarize(rec, "offline" if ns.offline else "live", str(ns.input), stream.topic.name)
+    if ns.out:
+        summary["output"] = {"path": str(ns.out), "counts": dict(out.counts)}
+    if ns.report:
+        replay_report(rec, settings.guidance, ns.report, f"replay of {Path(ns.input).name} ({summary['mode']})")
+        summary["report"] = ns.report
+    print(json.dumps(summary, indent=2) if ns.json else "", end="\n" if ns.json else "")
+    if not ns.json:
+        print_summary(summary)
+    return 0
+
+
+class LiveError(Exception):
+    """The live node did not answer as the lock-step needs (exit code 1)."""
+
+
+def plans_equal(a: Iterable[Any], b: Iterable[Any], tol: float = 1e-9) -> str:
+    """'' if two sequences of approach_path messages carry the same plans, else the first difference."""
+    a, b = list(a), list(b)
+    if len(a) != len(b):
+        return f"{len(a)} vs {len(b)} plans"
+    for i, (x, y) in enumerate(zip(a, b, strict=True)):
+        if (x.status, x.turn_direction, x.header.stamp.sec, x.header.stamp.nanosec) != \
+                (y.status, y.turn_direction, y.header.stamp.sec, y.header.stamp.nanosec):
+            return f"plan {i}: status/turn/stamp differ"
+        for name in ("arc_length", "x", "y", "heading", "curvature", "curvature_rate", "bank_angle"):
+            u, v = np.asarray(getattr(x, name), float), np.asarray(getattr(y, name), float)
+            if u.shape != v.shape or (u.size and float(np.max(np.abs(u - v))) > tol):
+                return f"plan {i}: {name} differs"
+    return ""
+
+
+# ------------------------------------------------------------------------------ live
+def isolate_dds(env: dict[str, str] | None = None) -> dict[str, str]:
+    """A private DDS domain (from the pid, 102..201) on localhost, for a run that spawns its node.
+
+    Applied to ``os.environ`` (before rclpy starts) and returned for the child process, so the
+    replay's or simulator's ``/clock`` never reaches other ROS processes of the machine.
+    """
+    import os
+
+    target = os.environ if env is None else env
+    target["ROS_DOMAIN_ID"] = str(102 + os.getpid() % 100)
+    target["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+    target.pop("ROS_STATIC_PEERS", None)
+    target.pop("ROS_LOCALHOST_ONLY", None)
+    return dict(target)
+
+
+def spawn_node(params_file: str | None, log_path: Path | None = None) -> Any:
+    """Start ``homotopy_guidance_node`` with ``use_sim_time:=true`` (output to ``log_path`` or a temp file)."""
+    import os
+    import shutil
+    import subprocess
+    import tempfile
+
+    exe = shutil.which("homotopy_guidance_node")
+    if exe is None:
+        raise LiveError("homotopy_guidance_node is not on PATH (make setup; source ros2_ws/activate)")
+    argv = [exe, "--ros-args", "-p", "use_sim_time:=true"]
+    if params_file:
+        argv += ["--params-file", str(params_file)]
+    log = open(log_path, "wb") if log_path else tempfile.TemporaryFile()  # noqa: SIM115 -- closed by stop_node
+    proc = subprocess.Popen(argv, stdin=subprocess.DEVNULL, stdout=log, stderr=subprocess.STDOUT,
+                            env=dict(os.environ), start_new_session=True)
+    proc.log = log  # type: ignore[attr-defined]
+    return proc
+
+
+def stop_node(proc: Any) -> str:
+    """SIGINT, then harder; returns the node's output (for error messages)."""
+    import os
+    import signal
+    import subprocess
+
+    for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGKILL):
+        if proc.poll() is not None:
+            break
+        try:
+            os.killpg(proc.pid, sig)
+            proc.wait(5.0)
+        except (ProcessLookupError, subprocess.TimeoutExpired):
+            continue
+    proc.log.flush()
+    proc.log.seek(0)
+    text = proc.log.read().decode(errors="replace")
+    proc.log.close()
+    return text
+
+
+class LiveLink:
+    """The replay's rclpy node: publishes /clock and states, records the node's outputs."""
+
+    def __init__(self, context: Any, state_type: str, out: OutputBag | None, rec: Record) -> None:
+        from diagnostic_msgs.msg import DiagnosticArray
+        from homotopy_guidance_msgs.msg import AircraftState, ApproachPath, BankCommand
+        from nav_msgs.msg import Odometry
+        from rclpy.executors import SingleThreadedExecutor
+        from rclpy.node import Node
+        from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+        from rosgraph_msgs.msg import Clock
+
+        self.node = Node("homotopy_guidance_replay", context=context)
+        self.executor = SingleThreadedExecutor(context=context)
+        self.executor.add_node(self.node)
+        self.out, self.rec, self.clock_ns = out, rec, 0
+        self.last_command_ns = -1
+        self.path_stamps: list[int] = []
+        reliable = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
+        latched = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE,
+                             durability=DurabilityPolicy.TRANSIENT_LOCAL)
+        self.clock_pub = self.node.create_publisher(Clock, "/clock", 10)
+        is_state = state_type.endswith("AircraftState")
+        self.state_pub = self.node.create_publisher(AircraftState if is_state else Odometry,
+                                                    "aircraft_state" if is_state else "odom", reliable)
+        self._types = {"approach_path": ApproachPath, "bank_command": BankCommand}
+        self.node.create_subscription(ApproachPath, "approach_path", lambda m: self._on("approach_path", m), latched,
+                                      raw=True)
+        self.node.create_subscription(BankCommand, "bank_command", lambda m: self._on("bank_command", m), reliable,
+                                      raw=True)
+        self.node.create_subscription(DiagnosticArray, "/diagnostics", lambda m: self._on("/diagnostics", m),
+                                      reliable, raw=True)
+
+    def _on(self, topic: str, raw: bytes) -> None:
+        from rclpy.serialization import deserialize_message
+
+        if self.out is not None:
+            self.out.write_raw(topic, self.clock_ns, raw)
+        if topic == "/diagnostics":
+            return
+        msg = deserialize_message(raw, self._types[topic])
+        stamp = msg.header.stamp.sec * NS + msg.header.stamp.nanosec
+        if topic == "bank_command":
+            self.last_command_ns = max(self.last_command_ns, stamp)
+            self.rec.commands.append((stamp * 1e-9, msg.bank_angle, msg.status))
+        else:
+            self.path_stamps.append(stamp)
+            self.rec.paths.append(msg)
+            self.rec.plans.append(plan_of_message(msg))
+
+    def publish_clock(self, t_ns: int) -> None:
+        from rosgraph_msgs.msg import Clock
+
+        self.clock_ns = t_ns
+        msg = Clock()
+        msg.clock.sec, msg.clock.nanosec = divmod(t_ns, NS)
+        self.clock_pub.publish(msg)
+
+    def spin_until(self, predicate: Callable[[], bool], timeout: float, proc: Any = None) -> bool:
+        """Spin until ``predicate()``; False on timeout; LiveError if the spawned node died."""
+        end = time.monotonic() + timeout
+        while not predicate():
+            if proc is not None and proc.poll() is not None:
+                raise LiveError(f"homotopy_guidance_node exited with code {proc.returncode}")
+            if time.monotonic() > end:
+                return False
+            self.executor.spin_once(timeout_sec=0.002)
+        return True
+
+    def close(self) -> None:
+        self.executor.shutdown()
+        self.node.destroy_node()
+
+
+def plan_of_message(msg: Any) -> Plan:
+    """A Plan carrying what an approach_path message says (for the summary and the report)."""
+    arrays = {name: np.asarray(getattr(msg, name), float)
+              for name in ("arc_length", "x", "y", "heading", "curvature", "curvature_rate", "bank_angle")}
+    return Plan(status=Status(msg.status), message=msg.message, frame_id=msg.header.frame_id,
+                stamp=msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9, downrange=msg.downrange,
+                cost=msg.cost, residual_norm=msg.residual_norm, linear_solves=msg.linear_solves,
+                solve_time=msg.solve_time, turn_direction=msg.turn_direction, **arrays)
+
+
+def _stamp_ns(p: Plan) -> int:
+    from homotopy_guidance import conversions
+
+    t = conversions.to_stamp(max(p.stamp, 0.0))
+    return t.sec * NS + t.nanosec
+
+
+class LockStep:
+    """The live protocol of the module docstring, step by step, against a mirror Guidance."""
+
+    def __init__(self, link: LiveLink, settings: Any, proc: Any, timeout: float) -> None:
+        self.link, self.proc, self.timeout = link, proc, timeout
+        self.mirror = Schedule(new_guidance(settings), settings.command_rate, lambda p, now: None)
+        self.rate = settings.command_rate
+        self.prev_ns: int | None = None
+
+    def wait_ready(self) -> None:
+        """Node up: it subscribes to the states and answers the first /clock with a command."""
+        link = self.link
+        if not link.spin_until(lambda: link.state_pub.get_subscription_count() > 0, self.timeout, self.proc):
+            raise LiveError(f"no homotopy_guidance node subscribed to {link.state_pub.topic_name} "
+                            f"within {self.timeout:g} s")
+
+    def preroll(self, t0_ns: int) -> None:
+        """Start the node's clock (and command timer) on the command grid before the first sample."""
+        period = round(NS / self.rate)
+        t_pre = max((t0_ns - NS // 2) // period * period, period)
+        if t_pre >= t0_ns:
+            return
+        link, end = self.link, time.monotonic() + self.timeout
+        while not link.spin_until(lambda: link.last_command_ns >= 0, 0.05, self.proc):
+            if time.monotonic() > end:
+                raise LiveError(f"the node published no bank_command after /clock {t_pre * 1e-9:.3f} s within "
+                                f"{self.timeout:g} s (not active? use_sim_time not set?)")
+            link.publish_clock(t_pre)
+        self.prev_ns = t_pre
+
+    def step(self, t_ns: int, raw: bytes, sample: StateSample | str) -> str:
+        """One sample through the protocol; returns the mirror's rejection reason ('' if accepted)."""
+        self._advance_clock(t_ns)
+        expected = self.mirror.clock(t_ns)
+        if expected is not None:
+            self._wait_plan(expected, "became due when the clock moved")
+        self.link.state_pub.publish(raw)
+        reason, expected = self.mirror.sample(t_ns, sample)
+        if expected is not None:
+            self._wait_plan(expected, "of a new sample")
+        self.prev_ns = t_ns
+        return reason
+
+    def _advance_clock(self, t_ns: int) -> None:
+        """Publish /clock until the node's command timer shows it is at t_ns (if a tick falls in the step)."""
+        link = self.link
+        first = self.prev_ns is None
+        tick = first or math.floor(t_ns * 1e-9 * self.rate) > math.floor(self.prev_ns * 1e-9 * self.rate)
+        deadline = time.monotonic() + (self.timeout if first else 0.25)
+        while True:
+            link.publish_clock(t_ns)
+            if link.spin_until(lambda: link.last_command_ns >= t_ns, 0.05 if tick else 0.002, self.proc):
+                return
+            if not tick or time.monotonic() > deadline:
+                if first:
+                    raise LiveError(f"the node published no bank_command after /clock {t_ns * 1e-9:.3f} s "
+                                    f"within {self.timeout:g} s (not active? use_sim_time not set?)")
+                return
+
+    def _wait_plan(self, expected: Plan, why: str) -> None:
+        want = _stamp_ns(expected)
+        link = self.link
+        if not link.spin_until(lambda: want in link.path_stamps, self.timeout, self.proc):
+            raise LiveError(f"no approach_path for the sample stamped {expected.stamp:.3f} s ({why}) within "
+                            f"{self.timeout:g} s; the node's planning differs from the replay's mirror")
+        link.path_stamps.remove(want)
+
+
+def run_live(stream: Any, settings: Any, ns: argparse.Namespace, out: OutputBag | None,
+             progress: Callable[[int, int], None] | None = None) -> Record:
+    """Lock-step replay through a live node (spawned, DDS-isolated, unless ``--no-spawn``)."""
+    import rclpy
+
+    proc = None
+    if not ns.no_spawn:
+        isolate_dds()
+        proc = spawn_node(ns.params)
+    context = rclpy.Context()
+    rclpy.init(context=context)
+    rec = Record()
+    link = LiveLink(context, stream.topic.msgtype, out, rec)
+    try:
+        _drive(LockStep(link, settings, proc, ns.timeout), stream, rec, ns.rate, progress)
+        link.spin_until(lambda: False, 0.2)  # the last commands and diagnostics
+    except LiveError as err:
+        log = stop_node(proc) if proc is not None else ""
+        proc = None
+        raise LiveError(f"{err}{chr(10) + 'node output:' + chr(10) + log[-3000:] if log else ''}") from err
+    finally:
+        link.close()
+        rclpy.shutdown(context=context)
+        if proc is not None:
+            stop_node(proc)
+    return rec
+
+
+def _drive(lock: LockStep, stream: Any, rec: Record, rate: float,
+           progress: Callable[[int, int], None] | None) -> None:
+    lock.wait_ready()
+    start_real, t0 = time.monotonic(), stream.samples[0][0]
+    lock.preroll(t0)
+    for i, ((t_ns, sample), raw) in enumerate(zip(stream.samples, stream.raw, strict=True)):
+        if rate > 0.0:
+            lag = (t_ns - t0) * 1e-9 / rate - (time.monotonic() - start_real)
+            if lag > 0.0:
+                lock.link.spin_until(lambda: False, lag)
+        reason = lock.step(t_ns, raw, sample)
+        rec.messages += 1
+        if reason:
+            rec.rejected += 1
+        else:
+            rec.states.append(sample)
+        if progress is not None:
+            progress(i + 1, len(stream.samples))
+
+
+# ------------------------------------------------------------------------------ report
+def draw_runway(ax: Any, cfg: Any, scale: float) -> None:
+    """Threshold marker and an arrow along the landing course."""
+    c, n = math.cos(cfg.runway_course), math.sin(cfg.runway_course)
+    ax.plot([cfg.runway_x, cfg.runway_x + 0.25 * scale * c], [cfg.runway_y, cfg.runway_y + 0.25 * scale * n],
+            color="0.3", linewidth=5, solid_capstyle="butt", label="runway")
+    ax.plot([cfg.runway_x - 0.04 * scale * n, cfg.runway_x + 0.04 * scale * n],
+            [cfg.runway_y + 0.04 * scale * c, cfg.runway_y - 0.04 * scale * c], color="red", linewidth=2,
+            label="threshold")
+    ax.annotate("", xy=(cfg.runway_x + 0.2 * scale * c, cfg.runway_y + 0.2 * scale * n),
+                xytext=(cfg.runway_x - 0.12 * scale * c, cfg.runway_y - 0.12 * scale * n),
+                arrowprops={"arrowstyle": "->", "color": "red", "linewidth": 1.5})
+
+
+def plot_plans(ax: Any, plans: list[Plan], states: list[StateSample]) -> None:
+    """The aircraft track and every plan in force (the latest bold)."""
+    shown = [p for p in plans if p.ok and len(p.x)]
+    for i, p in enumerate(shown):
+        last = i == len(shown) - 1
+        ax.plot(p.x, p.y, color="tab:blue", alpha=0.9 if last else 0.25, linewidth=1.6 if last else 0.8,
+                label="plan (latest)" if last else ("plans" if i == 0 else None))
+    if states:
+        ax.plot([s.x for s in states], [s.y for s in states], color="black", linewidth=1.2, label="track")
+        ax.plot(states[0].x, states[0].y, "o", color="black", markersize=4)
+
+
+def replay_report(rec: Record, cfg: Any, path: str | Path, title: str) -> None:
+    """PNG: track and plans over the runway (ENU), and bank command vs time."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, (ax, bx) = plt.subplots(1, 2, figsize=(13, 5.5), gridspec_kw={"width_ratios": [1.2, 1]})
+    xs = [s.x for s in rec.states] + [cfg.runway_x]
+    ys = [s.y for s in rec.states] + [cfg.runway_y]
+    scale = max(max(xs) - min(xs), max(ys) - min(ys), 500.0)
+    plot_plans(ax, rec.plans, rec.states)
+    draw_runway(ax, cfg, scale)
+    ax.set(xlabel="east [m]", ylabel="north [m]", title=title, aspect="equal")
+    ax.grid(True, alpha=0.3)
+    ax.legend(loc="best", fontsize=8)
+    if rec.commands:
+        t = np.array([c[0] for c in rec.commands])
+        bx.plot(t - t[0], np.degrees([c[1] for c in rec.commands]), color="tab:orange", label="bank command")
+    limit = math.degrees(cfg.max_bank)
+    bx.axhline(limit, color="red", linestyle="--", linewidth=0.8, label="limits.max_bank")
+    bx.axhline(-limit, color="red", linestyle="--", linewidth=0.8)
+    bx.set(xlabel="time [s]", ylabel="bank [deg] (right wing down +)", title="bank command")
+    bx.grid(True, alpha=0.3)
+    bx.legend(loc="best", fontsize=8)
+    fig.tight_layout()
+    Path(path).parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
