@@ -324,4 +324,3 @@ def costate_least_squares(psi, kappa, h, ab, rhs, piv, out) -> int:  # noqa: ANN
     out[m] = g0
     out[m + 1] = g1
     return 0
-

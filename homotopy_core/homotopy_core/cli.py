@@ -59,12 +59,21 @@ def _parser() -> argparse.ArgumentParser:
     approach = commands.add_parser("approach", help="plan an emergency approach (seed sections 3-4)")
     approach.add_argument("--x0", type=float, required=True, help="initial x, threshold at the origin")
     approach.add_argument("--y0", type=float, required=True, help="initial y")
-    approach.add_argument("--psi0", type=_angle, required=True, help="initial heading in rad, e.g. 3pi/4 (write --psi0=-5pi/4 when negative)")
+    approach.add_argument(
+        "--psi0",
+        type=_angle,
+        required=True,
+        help="initial heading in rad, e.g. 3pi/4 (write --psi0=-5pi/4 when negative)",
+    )
     approach.add_argument("--rf", type=float, required=True, help="path length to the threshold")
     approach.add_argument("--nodes", type=_positive_int, default=100, help="intervals N (default 100)")
     approach.add_argument("--steps", type=_positive_int, default=20, help="RK4 steps over alpha (default 20)")
-    approach.add_argument("--turn", choices=("given", "both"), default="given",
-                          help="solve psi0 as given, or both turn directions (seed Fig. 3)")
+    approach.add_argument(
+        "--turn",
+        choices=("given", "both"),
+        default="given",
+        help="solve psi0 as given, or both turn directions (seed Fig. 3)",
+    )
     launch = commands.add_parser("launch", help="optimal launch by the direct method (seed section 5)")
     launch.add_argument("--nodes", type=_positive_int, default=50, help="intervals N (default 50)")
     for command in (approach, launch):
@@ -78,10 +87,17 @@ def _parser() -> argparse.ArgumentParser:
 def _approach_record(result: ApproachResult, seconds: float) -> dict:
     """JSON-ready summary of an approach plan, with its full trajectory."""
     return {
-        "converged": result.converged, "status": result.status.name, "message": result.message,
-        "cost": result.cost, "residual_norm": result.residual_norm, "bc_error": result.bc_error.tolist(),
-        "bc_error_max": float(np.max(np.abs(result.bc_error))), "linear_solves": result.linear_solves,
-        "time_s": seconds, "psi0": result.psi0, "turn_direction": result.turn_direction,
+        "converged": result.converged,
+        "status": result.status.name,
+        "message": result.message,
+        "cost": result.cost,
+        "residual_norm": result.residual_norm,
+        "bc_error": result.bc_error.tolist(),
+        "bc_error_max": float(np.max(np.abs(result.bc_error))),
+        "linear_solves": result.linear_solves,
+        "time_s": seconds,
+        "psi0": result.psi0,
+        "turn_direction": result.turn_direction,
         "trajectory": {name: getattr(result, name).tolist() for name in ("r", "x", "y", "psi", "kappa", "u")},
     }
 
@@ -110,11 +126,15 @@ def _print_approach(records: dict[str, dict]) -> None:
     """Human-readable approach summary, one block per solved turn."""
     for turn, record in records.items():
         print(f"approach plan ({turn}): {record['status']} - {record['message']}")
-        print(f"  cost J = {record['cost']:.6g}   residual = {record['residual_norm']:.3e}   "
-              f"max bc error = {record['bc_error_max']:.3e}")
+        print(
+            f"  cost J = {record['cost']:.6g}   residual = {record['residual_norm']:.3e}   "
+            f"max bc error = {record['bc_error_max']:.3e}"
+        )
         turn_name = TURN_NAMES[record["turn_direction"]]
-        print(f"  linear solves = {record['linear_solves']}   time = {1e3 * record['time_s']:.2f} ms   "
-              f"psi0 = {record['psi0']:.6f} rad ({turn_name} turn)")
+        print(
+            f"  linear solves = {record['linear_solves']}   time = {1e3 * record['time_s']:.2f} ms   "
+            f"psi0 = {record['psi0']:.6f} rad ({turn_name} turn)"
+        )
         print("\n".join(_rows(record, ("r", "x", "y", "psi", "kappa"))))
 
 
@@ -151,20 +171,31 @@ def _run_launch(args: argparse.Namespace) -> int:
     _, j_star = linear_tangent_optimum()
     names = ("t", "x", "y", "vx", "vy", "theta")
     record = {
-        "converged": result.converged, "status": result.status.name, "message": result.message,
-        "cost": result.cost, "cost_on_path": result.cost_on_path, "alpha": result.alpha,
-        "analytic_cost": j_star, "cost_error": result.cost - j_star, "constraint_norm": result.constraint_norm,
-        "linear_solves": result.linear_solves, "time_s": seconds,
+        "converged": result.converged,
+        "status": result.status.name,
+        "message": result.message,
+        "cost": result.cost,
+        "cost_on_path": result.cost_on_path,
+        "alpha": result.alpha,
+        "analytic_cost": j_star,
+        "cost_error": result.cost - j_star,
+        "constraint_norm": result.constraint_norm,
+        "linear_solves": result.linear_solves,
+        "time_s": seconds,
         "trajectory": {name: getattr(result, name).tolist() for name in names},
     }
     if args.json:
         print(json.dumps(_json_safe(record), indent=2))
     else:
         print(f"launch (direct method): {record['status']} - {record['message']}")
-        print(f"  vx(1) = {result.cost:.6f} (on the path {result.cost_on_path:.6f}, linear tangent law "
-              f"{j_star:.6f})   singular alpha = {result.alpha:.6f}")
-        print(f"  constraint norm = {result.constraint_norm:.3e}   linear solves = {result.linear_solves}   "
-              f"time = {1e3 * seconds:.1f} ms")
+        print(
+            f"  vx(1) = {result.cost:.6f} (on the path {result.cost_on_path:.6f}, linear tangent law "
+            f"{j_star:.6f})   singular alpha = {result.alpha:.6f}"
+        )
+        print(
+            f"  constraint norm = {result.constraint_norm:.3e}   linear solves = {result.linear_solves}   "
+            f"time = {1e3 * seconds:.1f} ms"
+        )
         print("\n".join(_rows(record, names)))
     if args.plot and len(result.t):
         plot_launch(result, args.plot)

@@ -287,7 +287,9 @@ class _Tangent:
         return _monitor(self._evaluate(eta)[1])
 
 
-def _gauss_newton(problem: DirectProblem, eta: np.ndarray, j1: float | None, steps: int, counter: _Counter) -> np.ndarray:
+def _gauss_newton(
+    problem: DirectProblem, eta: np.ndarray, j1: float | None, steps: int, counter: _Counter
+) -> np.ndarray:
     """``steps`` minimum-norm Gauss-Newton corrections on f_D (or on phi_D if j1 is None)."""
     for _ in range(steps):
         if j1 is None:
@@ -300,7 +302,9 @@ def _gauss_newton(problem: DirectProblem, eta: np.ndarray, j1: float | None, ste
     return eta
 
 
-def _step1(problem: DirectProblem, eta0: np.ndarray, j1: float, options: DirectOptions, counter: _Counter) -> list[np.ndarray]:
+def _step1(
+    problem: DirectProblem, eta0: np.ndarray, j1: float, options: DirectOptions, counter: _Counter
+) -> list[np.ndarray]:
     """STEP-1: Eq. 30 from eta0 to alpha = 1 in fixed RK4 steps; returns eta after each step."""
     rhs = _Tangent(problem, _f_direct(problem, eta0, j1), counter)
     dalpha = 1.0 / options.step1_steps
@@ -373,7 +377,9 @@ def _path_residual(problem: DirectProblem, eta: np.ndarray, alpha: float, j1: fl
     return float(np.max(np.abs(_f_direct(problem, eta, j1) - (1.0 - alpha) * b))) / scale
 
 
-def _step2(problem: DirectProblem, eta1: np.ndarray, j1: float, options: DirectOptions, counter: _Counter) -> _Step2Path:
+def _step2(
+    problem: DirectProblem, eta1: np.ndarray, j1: float, options: DirectOptions, counter: _Counter
+) -> _Step2Path:
     """STEP-2: Eq. 30 from eta1 towards the fold of A A^T in ``options.step2_steps`` steps.
 
     Step lengths follow :func:`_step_length` with the fold predicted by
@@ -427,13 +433,28 @@ def _invalid_input(problem: DirectProblem, eta0: np.ndarray, j1_step1: float, j1
 def _failure(status: SolveStatus, message: str, eta: np.ndarray, alpha: float, counter: _Counter) -> DirectResult:
     """Result of a solve that did not reach the optimum."""
     return DirectResult(
-        converged=False, status=status, message=f"{STATUS_MESSAGES[status]}: {message}", eta=eta, alpha=alpha,
-        cost=math.nan, cost_on_path=math.nan, constraint_norm=math.nan,
-        linear_solves=counter.factorizations, eta_step1=eta, monitor=np.empty((0, 3)),
+        converged=False,
+        status=status,
+        message=f"{STATUS_MESSAGES[status]}: {message}",
+        eta=eta,
+        alpha=alpha,
+        cost=math.nan,
+        cost_on_path=math.nan,
+        constraint_norm=math.nan,
+        linear_solves=counter.factorizations,
+        eta_step1=eta,
+        monitor=np.empty((0, 3)),
     )
 
 
-def _finish(problem: DirectProblem, eta1: np.ndarray, j1_step2: float, path: _Step2Path, options: DirectOptions, counter: _Counter) -> DirectResult:
+def _finish(
+    problem: DirectProblem,
+    eta1: np.ndarray,
+    j1_step2: float,
+    path: _Step2Path,
+    options: DirectOptions,
+    counter: _Counter,
+) -> DirectResult:
     """Extrapolate the STEP-2 path to its fold, project on phi_D = 0, report."""
     fold = _predicted_fold(path.monitor) if len(path.monitor) > 1 else math.inf
     if fold <= 1.0:
@@ -458,12 +479,23 @@ def _finish(problem: DirectProblem, eta1: np.ndarray, j1_step2: float, path: _St
         status, message = SolveStatus.NOT_CONVERGED, f"constraint norm {constraint_norm:.2e} above {CONSTRAINT_TOL:.0e}"
     j_eta1 = problem.cost(eta1)
     cost, cost_on_path = problem.cost(eta), j_eta1 + (j1_step2 - j_eta1) * alpha
-    notes = [message, f"J = {cost:.8g} (on the path {cost_on_path:.8g})", path.stop_reason,
-             f"{path.rejected} STEP-2 step(s) rejected" if path.rejected else ""]
+    notes = [
+        message,
+        f"J = {cost:.8g} (on the path {cost_on_path:.8g})",
+        path.stop_reason,
+        f"{path.rejected} STEP-2 step(s) rejected" if path.rejected else "",
+    ]
     return DirectResult(
-        converged=status is SolveStatus.SUCCESS, status=status, message="; ".join(filter(None, notes)),
-        eta=eta, alpha=alpha, cost=cost, cost_on_path=cost_on_path,
-        constraint_norm=constraint_norm, linear_solves=counter.factorizations, eta_step1=eta1,
+        converged=status is SolveStatus.SUCCESS,
+        status=status,
+        message="; ".join(filter(None, notes)),
+        eta=eta,
+        alpha=alpha,
+        cost=cost,
+        cost_on_path=cost_on_path,
+        constraint_norm=constraint_norm,
+        linear_solves=counter.factorizations,
+        eta_step1=eta1,
         monitor=np.array(path.monitor),
     )
 
@@ -503,7 +535,9 @@ def solve_direct(
     try:
         eta0, j1_step1, j1_step2 = np.asarray(eta0, dtype=float), float(j1_step1), float(j1_step2)
     except (TypeError, ValueError):
-        return _failure(SolveStatus.INVALID_INPUT, "eta0, j1_step1 and j1_step2 must be numeric", np.empty(0), 0.0, counter)
+        return _failure(
+            SolveStatus.INVALID_INPUT, "eta0, j1_step1 and j1_step2 must be numeric", np.empty(0), 0.0, counter
+        )
     reason = _invalid_input(problem, eta0, j1_step1, j1_step2)
     if reason:
         return _failure(SolveStatus.INVALID_INPUT, reason, eta0, 0.0, counter)

@@ -56,8 +56,11 @@ def _axes_path(ax: Axes, title: str) -> None:
 def _draw_start_and_threshold(ax: Axes, x0: float, y0: float, psi0: float) -> None:
     """Initial position with its heading arrow, threshold at the origin with the runway (+x)."""
     ax.annotate(
-        "", xy=(x0 + HEADING_ARROW * math.cos(psi0), y0 + HEADING_ARROW * math.sin(psi0)), xytext=(x0, y0),
-        arrowprops={"arrowstyle": "-|>", "color": "tab:red", "lw": 1.8}, zorder=5,
+        "",
+        xy=(x0 + HEADING_ARROW * math.cos(psi0), y0 + HEADING_ARROW * math.sin(psi0)),
+        xytext=(x0, y0),
+        arrowprops={"arrowstyle": "-|>", "color": "tab:red", "lw": 1.8},
+        zorder=5,
     )
     ax.plot([x0], [y0], "o", color="tab:red", label="start, initial heading ψ0", zorder=5)
     ax.plot([0.0, RUNWAY_LENGTH], [0.0, 0.0], "-", color="0.3", lw=4, solid_capstyle="butt")
@@ -77,7 +80,7 @@ def figure_1(path: Path) -> ApproachResult:
     fig = Figure(figsize=(7.5, 6.0))
     ax = fig.add_subplot()
     alphas = np.linspace(0.0, 1.0, len(result.history))
-    for alpha, (x, y) in zip(alphas[1:-1], result.history[1:-1]):
+    for alpha, (x, y) in zip(alphas[1:-1], result.history[1:-1], strict=True):
         ax.plot(x, y, color=ALPHA_MAP(alpha), lw=0.9)
     ax.plot(*result.history[0], "k--", lw=1.5, label="α = 0: initial guess (straight line)")
     ax.plot(*result.history[-1], color="tab:orange", lw=2.5, label=f"α = 1: optimum, J = {result.cost:.3f}")
@@ -97,7 +100,7 @@ def figure_2(path: Path) -> list[ApproachResult]:
     fig = Figure(figsize=(7.5, 6.0))
     ax = fig.add_subplot()
     ax.plot(guess_x, guess_y, "k--", lw=1.5, label="initial guess (all rF)")
-    for rf, result in zip(FIG2_DOWNRANGES, results):
+    for rf, result in zip(FIG2_DOWNRANGES, results, strict=True):
         ax.plot(result.x, result.y, lw=2, label=f"optimum, rF = {rf:g}, J = {result.cost:.2f}")
     _draw_start_and_threshold(ax, x0, y0, psi0)
     _axes_path(ax, "Seed Fig. 2: optimal paths for several downranges rF\n(dashed: initial guess, solid: optima)")
@@ -120,7 +123,7 @@ def figure_3(path: Path) -> list[ApproachResult]:
     fig = Figure(figsize=(7.5, 6.0))
     ax = fig.add_subplot()
     ax.plot(guess_x, guess_y, "k--", lw=1.5, label="initial guess (both)")
-    for (_, name), result in zip(FIG3_HEADINGS, results):
+    for (_, name), result in zip(FIG3_HEADINGS, results, strict=True):
         turn = TURN_NAMES[result.turn_direction]
         ax.plot(result.x, result.y, lw=2, label=f"ψ0 = {name} ({turn} turn), J = {result.cost:.2f}")
     _draw_start_and_threshold(ax, x0, y0, FIG3_HEADINGS[0][0])
@@ -137,8 +140,10 @@ def _linear_tangent_trajectory(samples: int = 401) -> tuple[np.ndarray, np.ndarr
     theta = np.arctan(c * (1.0 - t))
     vx = scipy.integrate.cumulative_trapezoid(np.cos(theta), t, initial=0.0)
     vy = scipy.integrate.cumulative_trapezoid(np.sin(theta), t, initial=0.0)
-    return (scipy.integrate.cumulative_trapezoid(vx, t, initial=0.0),
-            scipy.integrate.cumulative_trapezoid(vy, t, initial=0.0))
+    return (
+        scipy.integrate.cumulative_trapezoid(vx, t, initial=0.0),
+        scipy.integrate.cumulative_trapezoid(vy, t, initial=0.0),
+    )
 
 
 def _axes_launch(ax: Axes, title: str) -> None:
@@ -152,7 +157,7 @@ def _axes_launch(ax: Axes, title: str) -> None:
 
 def _launch_family(ax: Axes, history: np.ndarray, alphas: np.ndarray, every: int) -> None:
     """Thin trajectories y(x) of ``history`` (shape (k, 5, N + 1)) coloured by alpha."""
-    for alpha, nodes in zip(alphas[every:-1:every], history[every:-1:every]):
+    for alpha, nodes in zip(alphas[every:-1:every], history[every:-1:every], strict=True):
         ax.plot(nodes[0], nodes[1], color=ALPHA_MAP(alpha / alphas.max()), lw=0.9)
 
 
@@ -180,10 +185,17 @@ def figure_6(path: Path, result: LaunchResult) -> None:
     for k in picks:
         ax.plot(history[k, 0], history[k, 1], color=ALPHA_MAP(alphas[k] / result.alpha), lw=0.9)
     ax.plot(history[0, 0], history[0, 1], "k--", lw=1.5, label="α = 0: STEP-1 result, vx(1) = 0.8")
-    ax.plot(result.x, result.y, color="tab:orange", lw=2.5,
-            label=f"α* = {result.alpha:.3f} (extrapolated): optimum, vx(1) = {result.cost:.4f}")
+    ax.plot(
+        result.x,
+        result.y,
+        color="tab:orange",
+        lw=2.5,
+        label=f"α* = {result.alpha:.3f} (extrapolated): optimum, vx(1) = {result.cost:.4f}",
+    )
     _, j_star = linear_tangent_optimum(ALTITUDE)
-    ax.plot(*_linear_tangent_trajectory(), ":", color="tab:red", lw=2, label=f"linear tangent law, vx(1) = {j_star:.4f}")
+    ax.plot(
+        *_linear_tangent_trajectory(), ":", color="tab:red", lw=2, label=f"linear tangent law, vx(1) = {j_star:.4f}"
+    )
     _axes_launch(ax, "Seed Fig. 6: launch, STEP-2 trajectories over α (J1 = 1.0)")
     _alpha_colorbar(fig, ax, result.alpha)
     ax.legend(loc="upper left", fontsize="small")
@@ -195,12 +207,19 @@ def figure_7(path: Path, nodes: int = 50) -> list[LaunchResult]:
     results = [solve_launch(nodes=nodes, j1_step1=j1, record=True) for j1 in FIG7_STEP1_TARGETS]
     fig = Figure(figsize=(11.0, 4.5))
     ax_alpha, ax_cost = fig.subplots(1, 2, sharey=True)
-    for j1, result in zip(FIG7_STEP1_TARGETS, results):
+    for j1, result in zip(FIG7_STEP1_TARGETS, results, strict=True):
         alpha, log_det, _ = result.determinant_history.T
-        line, = ax_alpha.plot(alpha, log_det / math.log(10.0), lw=1.8, label=f"STEP-1 J1 = {j1:g}: α* = {result.alpha:.3f}")
+        (line,) = ax_alpha.plot(
+            alpha, log_det / math.log(10.0), lw=1.8, label=f"STEP-1 J1 = {j1:g}: α* = {result.alpha:.3f}"
+        )
         ax_alpha.axvline(result.alpha, color=line.get_color(), ls=":", lw=1)
-        ax_cost.plot(j1 + (1.0 - j1) * alpha, log_det / math.log(10.0), lw=1.8, color=line.get_color(),
-                     label=f"J1 = {j1:g}: J* = {result.cost:.4f}")
+        ax_cost.plot(
+            j1 + (1.0 - j1) * alpha,
+            log_det / math.log(10.0),
+            lw=1.8,
+            color=line.get_color(),
+            label=f"J1 = {j1:g}: J* = {result.cost:.4f}",
+        )
     ax_alpha.set_xlabel("homotopy parameter α of STEP-2")
     ax_alpha.set_ylabel("log10 det(A Aᵀ)")
     ax_alpha.set_title("against α (dotted: extrapolated singular α*)")
@@ -223,7 +242,7 @@ def plot_approach(results: ApproachResult | Sequence[ApproachResult], path: Path
     for result in results:
         turn = TURN_NAMES[result.turn_direction]
         label = f"ψ0 = {result.psi0:.3f} rad ({turn} turn): {result.status.name}, J = {result.cost:.3f}"
-        line, = ax_path.plot(result.x, result.y, lw=2, label=label)
+        (line,) = ax_path.plot(result.x, result.y, lw=2, label=label)
         ax_kappa.plot(result.r, result.kappa, color=line.get_color())
         ax_u.plot(result.r, result.u, color=line.get_color())
     first = results[0]
@@ -245,11 +264,19 @@ def plot_launch(result: LaunchResult, path: Path | str) -> None:
     fig = Figure(figsize=(12.0, 4.5))
     ax_path, ax_theta = fig.subplots(1, 2)
     ax_path.plot(result.x, result.y, color="tab:orange", lw=2.5, label=f"direct homotopy, vx(1) = {result.cost:.4f}")
-    ax_path.plot(*_linear_tangent_trajectory(), ":", color="tab:red", lw=2, label=f"linear tangent law, vx(1) = {j_star:.4f}")
+    ax_path.plot(
+        *_linear_tangent_trajectory(), ":", color="tab:red", lw=2, label=f"linear tangent law, vx(1) = {j_star:.4f}"
+    )
     _axes_launch(ax_path, f"Launch: optimum at α* = {result.alpha:.4f} ({result.status.name})")
     ax_theta.plot(result.t, np.degrees(result.theta), "o", ms=3, color="tab:orange", label="direct homotopy (nodes)")
-    ax_theta.plot(result.t, np.degrees(np.arctan(c * (1.0 - result.t))), ":", color="tab:red", lw=2,
-                  label=f"tan θ = {c:.4f} (1 − t)")
+    ax_theta.plot(
+        result.t,
+        np.degrees(np.arctan(c * (1.0 - result.t))),
+        ":",
+        color="tab:red",
+        lw=2,
+        label=f"tan θ = {c:.4f} (1 − t)",
+    )
     ax_theta.set_xlabel("time t (nondimensional)")
     ax_theta.set_ylabel("thrust angle θ (deg)")
     ax_theta.set_title("thrust angle")

@@ -93,7 +93,10 @@ class LaunchTranscription:
         )
         shape = (4 * self.nodes + 5, self.size)
         return scipy.sparse.csr_matrix(
-            (np.concatenate([constant, theta_vals]), (np.concatenate([rows, theta_rows]), np.concatenate([cols, theta_cols]))),
+            (
+                np.concatenate([constant, theta_vals]),
+                (np.concatenate([rows, theta_rows]), np.concatenate([cols, theta_cols])),
+            ),
             shape=shape,
         )
 
@@ -137,7 +140,7 @@ def _jacobian_pattern(nodes: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     for node in (k, k + 1):
         entries.append((defect_rows[position], (NODE_SIZE * node + i + 2)[position], -half_h * np.ones(position.sum())))
     entries.append((np.array([4 * nodes + 4]), np.array([NODE_SIZE * nodes + Y]), np.ones(1)))
-    rows, cols, vals = (np.concatenate(part) for part in zip(*entries))
+    rows, cols, vals = (np.concatenate(part) for part in zip(*entries, strict=True))
     return rows, cols, vals
 
 
@@ -205,10 +208,20 @@ def _launch_result(transcription: LaunchTranscription, direct: DirectResult, rec
     z = transcription.unpack(eta)
     recorded = record and direct.step2_history is not None
     return LaunchResult(
-        converged=direct.converged, status=direct.status, message=direct.message, cost=direct.cost,
-        cost_on_path=direct.cost_on_path, alpha=direct.alpha, constraint_norm=direct.constraint_norm,
-        linear_solves=direct.linear_solves, t=transcription.t, x=z[:, X], y=z[:, Y], vx=z[:, VX],
-        vy=z[:, VY], theta=z[:, THETA],
+        converged=direct.converged,
+        status=direct.status,
+        message=direct.message,
+        cost=direct.cost,
+        cost_on_path=direct.cost_on_path,
+        alpha=direct.alpha,
+        constraint_norm=direct.constraint_norm,
+        linear_solves=direct.linear_solves,
+        t=transcription.t,
+        x=z[:, X],
+        y=z[:, Y],
+        vx=z[:, VX],
+        vy=z[:, VY],
+        theta=z[:, THETA],
         step1_history=_trajectories(transcription, direct.step1_history),
         step2_history=_trajectories(transcription, direct.step2_history),
         step2_alpha=direct.monitor[:, 0] if recorded else None,
@@ -270,9 +283,20 @@ def _invalid_launch(message: str) -> LaunchResult:
     """LaunchResult for options that cannot be solved."""
     empty = np.empty(0)
     return LaunchResult(
-        converged=False, status=SolveStatus.INVALID_INPUT, message=f"invalid problem data: {message}",
-        cost=math.nan, cost_on_path=math.nan, alpha=0.0, constraint_norm=math.nan, linear_solves=0,
-        t=empty, x=empty, y=empty, vx=empty, vy=empty, theta=empty,
+        converged=False,
+        status=SolveStatus.INVALID_INPUT,
+        message=f"invalid problem data: {message}",
+        cost=math.nan,
+        cost_on_path=math.nan,
+        alpha=0.0,
+        constraint_norm=math.nan,
+        linear_solves=0,
+        t=empty,
+        x=empty,
+        y=empty,
+        vx=empty,
+        vy=empty,
+        theta=empty,
     )
 
 

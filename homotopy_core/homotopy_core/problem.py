@@ -75,8 +75,5 @@ class ApproachProblem:
     def infeasible_reason(self) -> str:
         """Why no path of length rf can exist, or '' (a path must be longer than the chord)."""
         if self.rf <= self.distance:
-            return (
-                f"downrange {self.rf:.6g} is not longer than the distance "
-                f"{self.distance:.6g} to the threshold"
-            )
+            return f"downrange {self.rf:.6g} is not longer than the distance {self.distance:.6g} to the threshold"
         return ""

@@ -225,9 +225,7 @@ class Planner:
         hc.warm_up(self.cfg.nodes)
         hc.solve(hc.ApproachProblem(-1.0, -0.5, 2.0, 2.0, self.cfg.nodes), self.options)
 
-    def plan(
-        self, s: StateSample, previous: Plan | None = None, downrange: float = 0.0, turn: str = ""
-    ) -> Plan:
+    def plan(self, s: StateSample, previous: Plan | None = None, downrange: float = 0.0, turn: str = "") -> Plan:
         """Plan from a state; never raises. ``downrange`` > 0 and ``turn`` override config."""
         t0 = time.perf_counter()
         reason = state_reason(s, self.cfg)
@@ -241,8 +239,9 @@ class Planner:
                 s, Status.INFEASIBLE, f"downrange {length:.0f} m is not longer than the distance {dist:.0f} m", t0
             )
         try:
-            candidates = self._solve_branches(xr / dist, yr / dist, psi_r, length / dist, dist,
-                                              turn or self.cfg.turn, previous)
+            candidates = self._solve_branches(
+                xr / dist, yr / dist, psi_r, length / dist, dist, turn or self.cfg.turn, previous
+            )
         except (ArithmeticError, np.linalg.LinAlgError, ValueError) as exc:
             # e.g. SingularSystemError from the costate estimate of a degenerate geometry
             return self._failed(s, Status.NOT_CONVERGED, f"solver failed: {exc}", t0)
@@ -256,8 +255,12 @@ class Planner:
         for psi0 in branches:
             problem = hc.ApproachProblem(x0, y0, psi0, rf, self.cfg.nodes)
             guess, scale = None, 1.0
-            if (previous is not None and previous.ok and previous.result is not None
-                    and previous.turn_direction == int(np.sign(-psi0))):
+            if (
+                previous is not None
+                and previous.ok
+                and previous.result is not None
+                and previous.turn_direction == int(np.sign(-psi0))
+            ):
                 guess, scale = previous.result, previous.length / dist
             results.append(hc.solve(problem, self.options, guess=guess, guess_length_scale=scale))
         return results
@@ -311,7 +314,10 @@ class Planner:
         bank = float(np.max(np.abs(plan.bank_angle)))
         rate = float(np.max(np.abs(plan.bank_rate)))
         if bank > self.cfg.max_bank:
-            return Status.INFEASIBLE, f"needs {math.degrees(bank):.1f} deg bank > limit {math.degrees(self.cfg.max_bank):.1f}"
+            return (
+                Status.INFEASIBLE,
+                f"needs {math.degrees(bank):.1f} deg bank > limit {math.degrees(self.cfg.max_bank):.1f}",
+            )
         if rate > self.cfg.max_roll_rate:
             return Status.INFEASIBLE, (
                 f"needs {math.degrees(rate):.1f} deg/s roll rate > limit {math.degrees(self.cfg.max_roll_rate):.1f}"
@@ -319,8 +325,9 @@ class Planner:
         return Status.OK, "ok"
 
     def _failed(self, s: StateSample, status: Status, reason: str, t0: float) -> Plan:
-        return Plan(status=status, message=reason, frame_id=s.frame_id, stamp=s.stamp,
-                    solve_time=time.perf_counter() - t0)
+        return Plan(
+            status=status, message=reason, frame_id=s.frame_id, stamp=s.stamp, solve_time=time.perf_counter() - t0
+        )
 
     def command(self, plan: Plan | None, s: StateSample | None) -> Command:
         """Bank command from the plan in force at the state's progress; wings level without one.
@@ -334,8 +341,9 @@ class Planner:
         bank = float(np.interp(arc, plan.arc_length, plan.bank_angle))
         rate = float(np.interp(arc, plan.arc_length, plan.bank_rate))
         lim_b, lim_r = self.cfg.max_bank, self.cfg.max_roll_rate
-        return Command(Status.OK, min(max(bank, -lim_b), lim_b), min(max(rate, -lim_r), lim_r), max(remaining, 0.0),
-                       off)
+        return Command(
+            Status.OK, min(max(bank, -lim_b), lim_b), min(max(rate, -lim_r), lim_r), max(remaining, 0.0), off
+        )
 
 
 class Guidance:
@@ -346,8 +354,9 @@ class Guidance:
     sample stamps are only checked for going backwards or being in the future.
     """
 
-    def __init__(self, planner: Planner, replan_period: float, input_timeout: float,
-                 future_tolerance: float = 1.0) -> None:
+    def __init__(
+        self, planner: Planner, replan_period: float, input_timeout: float, future_tolerance: float = 1.0
+    ) -> None:
         self.planner = planner
         self.replan_period = replan_period
         self.input_timeout = input_timeout

@@ -338,8 +338,9 @@ def test_linear_solve_count_is_known_before_solving():
 
 def test_numpy_scalars_and_whole_floats_are_accepted() -> None:
     ref = solve_approach(-1.0, -0.5, 3 * math.pi / 4, 2.0)
-    res = solve_approach(np.float32(-1.0), np.int64(-1) / 2, np.float64(3 * math.pi / 4), np.int64(2),
-                         nodes=100.0, steps=np.int32(20))
+    res = solve_approach(
+        np.float32(-1.0), np.int64(-1) / 2, np.float64(3 * math.pi / 4), np.int64(2), nodes=100.0, steps=np.int32(20)
+    )
     assert res.converged
     assert res.cost == pytest.approx(ref.cost, rel=1e-6)
 

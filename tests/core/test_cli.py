@@ -20,8 +20,12 @@ import homotopy_core
 SEED_FIG1 = ["approach", "--x0", "-1", "--y0", "-0.5", "--psi0", "3pi/4", "--rf", "2"]
 MIN_PNG_BYTES = 20_000
 SEED_FIGURES = {
-    "fig1_homotopy_paths.png", "fig2_downranges.png", "fig3_turn_directions.png",
-    "fig5_launch_step1.png", "fig6_launch_step2.png", "fig7_determinant.png",
+    "fig1_homotopy_paths.png",
+    "fig2_downranges.png",
+    "fig3_turn_directions.png",
+    "fig5_launch_step1.png",
+    "fig6_launch_step2.png",
+    "fig7_determinant.png",
 }
 
 
@@ -41,8 +45,14 @@ def _assert_png(path: Path) -> None:
 
 @pytest.mark.parametrize(
     ("text", "value"),
-    [("3pi/4", 3 * math.pi / 4), ("-5*pi/4", -5 * math.pi / 4), ("pi", math.pi), ("-pi/2", -math.pi / 2),
-     ("2.5", 2.5), ("-1e-3", -1e-3)],
+    [
+        ("3pi/4", 3 * math.pi / 4),
+        ("-5*pi/4", -5 * math.pi / 4),
+        ("pi", math.pi),
+        ("-pi/2", -math.pi / 2),
+        ("2.5", 2.5),
+        ("-1e-3", -1e-3),
+    ],
 )
 def test_angle_argument(text: str, value: float) -> None:
     assert _angle(text) == pytest.approx(value)
@@ -90,9 +100,16 @@ def test_infeasible_approach_exits_1_with_strict_json(capsys) -> None:
 
 @pytest.mark.parametrize(
     "argv",
-    [[], ["approach"], ["approach", "--x0", "-1", "--y0", "0", "--psi0", "north", "--rf", "2"],
-     [*SEED_FIG1, "--nodes", "0"], [*SEED_FIG1, "--turn", "sideways"], ["launch", "--nodes", "x"], ["figures"],
-     ["fly"]],
+    [
+        [],
+        ["approach"],
+        ["approach", "--x0", "-1", "--y0", "0", "--psi0", "north", "--rf", "2"],
+        [*SEED_FIG1, "--nodes", "0"],
+        [*SEED_FIG1, "--turn", "sideways"],
+        ["launch", "--nodes", "x"],
+        ["figures"],
+        ["fly"],
+    ],
 )
 def test_usage_errors_exit_2(capsys, argv: list[str]) -> None:
     assert main(argv) == 2

@@ -85,7 +85,7 @@ def test_linear_tangent_optimum_against_quadrature() -> None:
     final = scipy.integrate.solve_ivp(dynamics, (0.0, 1.0), np.zeros(4), rtol=1e-12, atol=1e-12).y[:, -1]
     assert final[1] == pytest.approx(0.2, abs=1e-10)
     assert final[2] == pytest.approx(J_STAR, abs=1e-10)
-    assert J_STAR == pytest.approx(0.93644, abs=1e-5)
+    assert pytest.approx(0.93644, abs=1e-5) == J_STAR
 
 
 def test_linear_tangent_optimum_rejects_unreachable_altitude() -> None:
@@ -139,7 +139,7 @@ def test_single_full_step_still_reaches_the_fold() -> None:
 def test_discretisation_error_is_second_order() -> None:
     errors = [J_STAR - solve_launch(nodes=nodes).cost for nodes in (25, 50, 100)]
     ratios = np.array(errors[:-1]) / np.array(errors[1:])
-    assert np.all((3.0 < ratios) & (ratios < 5.0))
+    assert np.all((ratios > 3.0) & (ratios < 5.0))
 
 
 def test_determinant_decreases_towards_zero(seed_run) -> None:
