@@ -10,6 +10,7 @@ import numpy as np
 from harness import Run, Timing
 from profiling import Breakdown
 from scaling import Reference, ScalingRow
+from solvers import Bvp
 from verify import BC_TOL, MOVE_TOL
 
 SOLVERS = ("homotopy", "ipopt", "solve_bvp")
@@ -73,7 +74,9 @@ def verdict_text(run: Run) -> str:
     if not run.answer.converged:
         return "not converged"
     if run.wrong:
-        return "**WRONG** (claimed converged, fails checks)"
+        v = run.verdict
+        failed = [name for name, bad in (("flown BC", v.flown_bc_error > BC_TOL), ("extremal", not v.polished)) if bad]
+        return f"**WRONG** (claimed converged, fails {' and '.join(failed)})"
     if run.gap > LOCAL_OPT_GAP:
         return f"other local optimum (+{run.gap:.2g})"
     return "converged, verified"
@@ -339,10 +342,10 @@ def profile_section(report: Report) -> str:
         ],
         ["costate estimate (Eq. 17)", "1", ms(b.costate), f"{100 * b.costate / b.solve:.0f} %"],
     ]
-    rest = b.solve - in_kernel - b.residual_calls * b.residual - b.costate
+    rest = b.solve - b.linear_solves * b.wrapper - b.residual_calls * b.residual - b.costate
     rows.append(
         [
-            "everything else (Python: RK4 stage arithmetic, wrapper, result)",
+            "everything else (Python: RK4 stage arithmetic, guess, result)",
             "-",
             ms(rest),
             f"{100 * rest / b.solve:.0f} %",
@@ -355,7 +358,8 @@ def profile_section(report: Report) -> str:
     prof = table(["function (cProfile)", "calls per solve", "own us per solve", "cumulative us per solve"], prof_rows)
     return (
         f"Each part timed alone in a loop (median), no profiler:\n\n{direct}\n\n"
-        f"Per linear solve: kernel {1e6 * b.kernel:.1f} us, Python around it (per RK4 stage) "
+        f"Per linear solve (one per RK4 stage): kernel {1e6 * b.kernel:.1f} us, Python around it (wrapper, stage "
+        f"arithmetic) "
         f"{1e6 * b.python_per_stage:.1f} us.\n\n"
         f"cProfile over repeated solves (profiler overhead inflates Python calls; total own time "
         f"{ms(report.cprofile_total)} ms per solve under the profiler):\n\n{prof}"
@@ -407,7 +411,19 @@ def _envelope_section(report: Report) -> str:
         "rF = 2 x distance (bench/cases.py, seed fixed). Straight-line start for every solver.\n\n"
         f"{envelope_table(report.envelope)}\n\n"
         f"IPOPT / homotopy time: pooled medians {env_pooled:.2f}x, per-case median {env_case:.2f}x, "
-        f"worst case {env_worst:.2f}x. Homotopy linear solves: {sorted(linear_solves(report.envelope))}."
+        f"worst case {env_worst:.2f}x. Homotopy linear solves: {sorted(linear_solves(report.envelope))}. "
+        f"{_bvp_mesh_text(report.seed + report.envelope)}"
+    )
+
+
+def _bvp_mesh_text(runs: list[Run]) -> str:
+    """How close solve_bvp came to its node limit."""
+    bvp = _by(runs, "solve_bvp")
+    meshes = [int(r.answer.detail.rsplit("mesh ", 1)[1].rstrip(")")) for r in bvp if r.answer.converged]
+    capped = sum("maximum number of mesh nodes" in r.answer.detail for r in bvp)
+    return (
+        f"solve_bvp ran with max_nodes {Bvp().max_nodes}: largest mesh of a converged run {max(meshes, default=0)}; "
+        f"{capped} of {len(bvp)} runs stopped at the node limit."
     )
 
 
@@ -539,3 +555,50 @@ def to_json(report: Report) -> dict:
         "reference_cost": report.reference.bvp_cost,
         "targets": [{"text": text, "met": ok} for text, ok in targets(report)[1]],
     }
+
+
+def _ms_stats(d: dict) -> str:
+    if not d.get("n"):
+        return "-"
+    return f"{d['median_ms']:.1f} / {d['p99_ms']:.1f} / {d['max_ms']:.1f}"
+
+
+def node_section(data: dict) -> str:
+    """Markdown of bench/node_latency.py's JSON."""
+    rows = []
+    for run in data["runs"]:
+        cmd = run["command_period_by_stamp"]
+        rows.append(
+            [
+                run["config"],
+                str(run["states_sent"]),
+                str(run["plans"]),
+                str(run["unmatched_plans"]),
+                _ms_stats(run["latency"]),
+                _ms_stats(run["node_solve_time"]),
+                _ms_stats(cmd),
+                f"{cmd.get('min_ms', math.nan):.1f}",
+                _ms_stats(run["command_period_by_receipt"]),
+            ]
+        )
+    header = [
+        "configuration",
+        "states sent",
+        "plans received",
+        "unmatched",
+        "latency ms (med / p99 / max)",
+        "node solve_time ms (med / p99 / max)",
+        "bank_command period by stamp ms (med / p99 / max)",
+        "min",
+        "period by receipt ms (med / p99 / max)",
+    ]
+    dds = ", ".join(f"{k}={v}" for k, v in data["dds"].items())
+    return (
+        f"`python bench/node_latency.py` (run by `bench/run.py`): `homotopy_guidance_node` spawned as a child "
+        f"process ({dds}); AircraftState published at {data['state_rate_hz']:g} Hz from a point that flies along "
+        f"the latest plan at 60 m/s, starting at the seed's Fig. 1 scaled to 3 km; {data['seconds']:g} s recorded "
+        "per configuration after the first plan. *Latency*: receipt of approach_path here minus the publish time "
+        "of the state whose stamp it carries (both clocks are this process's). *bank_command period*: nominal "
+        "50 ms (command_rate 20 Hz); by stamp = the node's timer, by receipt = including DDS and this process.\n\n"
+        + table(header, rows)
+    )

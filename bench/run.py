@@ -12,6 +12,8 @@ from __future__ import annotations
 
 import argparse
 import json
+import shutil
+import subprocess
 import sys
 import time
 from dataclasses import dataclass
@@ -22,7 +24,7 @@ from cases import envelope_cases, seed_cases
 from harness import run_cases
 from machine import load_text, machine_info
 from profiling import breakdown, cprofile_top
-from report import Report, to_json, write_outputs
+from report import NODE_MISSING, Report, node_section, to_json, write_outputs
 from scaling import reference, run_scaling
 from solvers import Bvp, Homotopy, Ipopt
 
@@ -40,6 +42,8 @@ class Config:
     scaling_nodes: list[int]
     scaling_repeats: tuple[int, int]
     profile_solves: int
+    node_seconds: float
+    """Recording time per node configuration; 0 skips the node."""
 
 
 FULL = Config(
@@ -50,6 +54,7 @@ FULL = Config(
     scaling_nodes=[25, 50, 100, 200, 400],
     scaling_repeats=(50, 20),
     profile_solves=300,
+    node_seconds=20.0,
 )
 QUICK = Config(
     seed_repeats={"homotopy": 5, "ipopt": 3, "solve_bvp": 1},
@@ -59,6 +64,7 @@ QUICK = Config(
     scaling_nodes=[25, 50, 100],
     scaling_repeats=(3, 2),
     profile_solves=10,
+    node_seconds=0.0,
 )
 
 
@@ -84,6 +90,26 @@ def warm_up_times() -> dict[str, float]:
     return out
 
 
+def node_latency(seconds: float) -> str:
+    """Run bench/node_latency.py in a child process (rclpy stays out of this one); markdown or why not."""
+    if shutil.which("homotopy_guidance_node") is None:
+        return NODE_MISSING
+    out = Path("build/bench/node_latency.json")
+    out.parent.mkdir(parents=True, exist_ok=True)
+    script = Path(__file__).with_name("node_latency.py")
+    print("node latency ...", flush=True)
+    proc = subprocess.run(
+        [sys.executable, str(script), "--seconds", str(seconds), "--json", str(out)],
+        capture_output=True,
+        text=True,
+        timeout=600,
+        check=False,
+    )
+    if proc.returncode != 0:
+        return f"node_latency.py FAILED (exit {proc.returncode}); nothing measured:\n\n```\n{proc.stderr[-2000:]}\n```"
+    return node_section(json.loads(out.read_text()))
+
+
 def run(config: Config, command: str) -> Report:
     """Every part of the benchmark, in order, in this process."""
     load_start = load_text()
@@ -101,10 +127,11 @@ def run(config: Config, command: str) -> Report:
     print("profile ...", flush=True)
     prof = breakdown(fig1, rounds=config.profile_solves)
     top, total = cprofile_top(fig1, solves=config.profile_solves)
+    node = node_latency(config.node_seconds) if config.node_seconds else "Not run (--quick)."
     machine = machine_info()
     machine["load average (1, 5, 15 min) at start"] = load_start
     machine["load average at end"] = load_text()
-    return Report(command, machine, warm, seed, env, scal, ref, prof, top, total)
+    return Report(command, machine, warm, seed, env, scal, ref, prof, top, total, node)
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -167,7 +167,7 @@ class Bvp:
 
     name = "solve_bvp"
 
-    def __init__(self, nodes: int = 100, tol: float = 1e-6, max_nodes: int = 100_000) -> None:
+    def __init__(self, nodes: int = 100, tol: float = 1e-6, max_nodes: int = 10_000) -> None:
         self.nodes, self.tol, self.max_nodes = nodes, tol, max_nodes
 
     def solve(self, case: Case, start: np.ndarray | None = None, r0: np.ndarray | None = None) -> Answer:
