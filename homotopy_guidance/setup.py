@@ -15,7 +15,10 @@ setup(
         ("share/ament_index/resource_index/packages", [f"resource/{PACKAGE}"]),
         (f"share/{PACKAGE}", ["package.xml"]),
         (f"share/{PACKAGE}/config", glob("config/*.yaml")),
+        # Closed-loop scenarios (also package data: the sim loads them next to its module).
+        (f"share/{PACKAGE}/scenarios", glob(f"{PACKAGE}/scenarios/*.yaml")),
     ],
+    package_data={PACKAGE: ["scenarios/*.yaml"]},
     install_requires=["setuptools"],
     zip_safe=True,
     maintainer="Homotopy guidance team",
@@ -26,6 +29,8 @@ setup(
         "console_scripts": [
             "homotopy_guidance_node = homotopy_guidance.node:main",
             "homotopy_guidance_demo = homotopy_guidance.demo:main",
+            "homotopy_guidance_replay = homotopy_guidance.replay:main",
+            "homotopy_guidance_sim = homotopy_guidance.sim:main",
         ],
     },
 )

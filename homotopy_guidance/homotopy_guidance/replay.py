@@ -116,6 +116,21 @@ def settings_from(values: Mapping[str, Any]) -> Any:
     return settings
 
 
+def node_params_file(values: Mapping[str, Any], path: str | Path) -> Path:
+    """A clean ROS 2 params file for the node: known names only, typed like the node's defaults."""
+    from homotopy_guidance.node import PARAMS
+
+    typed: dict[str, Any] = {}
+    for p in PARAMS:
+        if p.name in values and p.name != "autostart":
+            v = values[p.name]
+            typed[p.name] = float(v) if isinstance(p.default, float) else int(v) if isinstance(p.default, int) \
+                and not isinstance(p.default, bool) else v
+    path = Path(path)
+    path.write_text(yaml.safe_dump({"homotopy_guidance": {"ros__parameters": typed}}, sort_keys=True))
+    return path
+
+
 def new_guidance(settings: Any) -> Guidance:
     """The Guidance the node builds in on_configure (planner warmed up)."""
     planner = Planner(settings.guidance)
@@ -577,12 +592,16 @@ class LockStep:
 def run_live(stream: Any, settings: Any, ns: argparse.Namespace, out: OutputBag | None,
              progress: Callable[[int, int], None] | None = None) -> Record:
     """Lock-step replay through a live node (spawned, DDS-isolated, unless ``--no-spawn``)."""
+    import tempfile
+
     import rclpy
 
     proc = None
     if not ns.no_spawn:
         isolate_dds()
-        proc = spawn_node(ns.params)
+        values = params_from_file(ns.params)
+        params = node_params_file(values, Path(tempfile.mkdtemp()) / "params.yaml") if values else None
+        proc = spawn_node(str(params) if params else None)
     context = rclpy.Context()
     rclpy.init(context=context)
     rec = Record()

@@ -1,0 +1,35 @@
+# Closed-loop scenario for homotopy_guidance_sim (and the params file of its recorded bag).
+# Two sections: "scenario" (initial state, aircraft) and the guidance node's ROS 2
+# parameters ("homotopy_guidance: ros__parameters", usable as homotopy_guidance_replay --params).
+# Units: m, rad, s, m/s (ENU, REP-103 heading counter-clockwise from east).
+scenario:
+  description: >
+    Mirror of downwind_right about the runway centreline: engine out north-west of the threshold
+    heading south-west (psi0 = -3 pi / 4), 6500 m of level flight; the cheaper plan turns left.
+  initial: {x: -2000.0, y: 1000.0, heading: -2.356194490192345, airspeed: 55.0, altitude: 600.0}
+  aircraft:
+    bank_lag: 0.3
+    max_roll_rate: 0.2617993877991494
+  expect: {turn: left}
+homotopy_guidance:
+  ros__parameters:
+    frame_id: map
+    runway:
+      x: 0.0
+      y: 0.0
+      course: 0.0                 # landing towards the east
+      elevation: 0.0
+    limits:
+      max_bank: 0.5235987755982988        # 30 deg
+      max_roll_rate: 0.17453292519943295  # 10 deg/s
+    turn: auto
+    solver:
+      nodes: 100
+      steps: 20
+    command_rate: 20.0
+    replan_period: 5.0            # s: long enough for the aircraft to fly into each plan
+    input_timeout: 1.0
+    replan_deviation: 30.0
+    downrange:
+      mode: fixed
+      length: 6500.0
