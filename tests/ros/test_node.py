@@ -18,6 +18,8 @@ import pytest
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from homotopy_guidance_msgs.msg import AircraftState, ApproachPath, BankCommand
 from homotopy_guidance_msgs.srv import PlanApproach
+from lifecycle_msgs.msg import Transition
+from lifecycle_msgs.srv import ChangeState, GetState
 from nav_msgs.msg import Odometry, Path
 from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
 from rcl_interfaces.srv import GetParameters, SetParameters, SetParametersAtomically
@@ -370,7 +372,8 @@ def test_plan_approach_service_leaves_the_plan_in_force(module_node):
 
 
 def parameter(name: str, value: object) -> Parameter:
-    kinds = {bool: ("bool_value", ParameterType.PARAMETER_BOOL), int: ("integer_value", ParameterType.PARAMETER_INTEGER),
+    kinds = {bool: ("bool_value", ParameterType.PARAMETER_BOOL),
+             int: ("integer_value", ParameterType.PARAMETER_INTEGER),
              float: ("double_value", ParameterType.PARAMETER_DOUBLE),
              str: ("string_value", ParameterType.PARAMETER_STRING)}
     field, kind = kinds[type(value)]
@@ -450,3 +453,108 @@ def test_zz_every_command_was_finite_and_limited(module_node):
             assert np.max(np.abs(p.bank_angle)) <= MAX_BANK
     seen = {c.status for c in probe.commands}
     assert {OK, INVALID_INPUT, STALE, INFEASIBLE, NOT_CONVERGED} <= seen
+
+
+class Lifecycle:
+    """Clients of a node's ~/change_state and ~/get_state."""
+
+    def __init__(self, probe: Probe) -> None:
+        node = probe.helper.node
+        self.probe = probe
+        self.change = node.create_client(ChangeState, f"{probe.node_name}/change_state")
+        self.get = node.create_client(GetState, f"{probe.node_name}/get_state")
+
+    def state(self) -> str:
+        return self.probe.helper.call(self.get, GetState.Request(), processes=[self.probe.process]).current_state.label
+
+    def trigger(self, transition: int) -> bool:
+        request = ChangeState.Request(transition=Transition(id=transition))
+        return self.probe.helper.call(self.change, request, timeout=60.0, processes=[self.probe.process]).success
+
+
+def publish_for(probe: Probe, seconds_: float) -> None:
+    """Publish valid states for a while (to show that nothing comes of them)."""
+    end = time.monotonic() + seconds_
+    probe.drive(lambda t: state_msg(t, LEFT_BASE), lambda: time.monotonic() > end, "the end of the window")
+
+
+def outputs(probe: Probe) -> tuple[int, int, int, int]:
+    return len(probe.paths), len(probe.nav_paths), len(probe.commands), len(probe.diagnostics)
+
+
+def publisher_count(probe: Probe, topic: str) -> int:
+    return probe.helper.node.count_publishers(f"{probe.ns}/{topic}")
+
+
+def test_lifecycle_transitions_through_the_services(spawn_ros, ros_node):
+    process = spawn_ros("homotopy_guidance_node", *ros_args({**NODE_ARGS, "autostart": False}, "-r", "__ns:=/lc"))
+    probe = Probe(ros_node, process, ns="/lc")
+    lc = Lifecycle(probe)
+    assert lc.state() == "unconfigured"
+    assert publisher_count(probe, "bank_command") == 0
+    assert lc.trigger(Transition.TRANSITION_CONFIGURE)
+    assert lc.state() == "inactive"
+    probe.wait(lambda: publisher_count(probe, "bank_command") and publisher_count(probe, "approach_path"),
+               "the publishers of the configured node")
+    publish_for(probe, 1.0)
+    assert outputs(probe) == (0, 0, 0, 0)  # inactive: nothing published
+
+    assert lc.trigger(Transition.TRANSITION_ACTIVATE)
+    assert lc.state() == "active"
+    plan = probe.settle(LEFT_BASE)
+    assert_ends_at_threshold(plan)
+
+    assert lc.trigger(Transition.TRANSITION_DEACTIVATE)
+    assert lc.state() == "inactive"
+    publish_for(probe, 0.3)  # messages sent before the transition may still be in flight
+    before = outputs(probe)
+    publish_for(probe, 1.0)
+    assert outputs(probe) == before
+
+    assert lc.trigger(Transition.TRANSITION_ACTIVATE)
+    probe.settle(LEFT_BASE)  # planning resumes
+    assert lc.trigger(Transition.TRANSITION_DEACTIVATE)
+    assert lc.trigger(Transition.TRANSITION_CLEANUP)
+    assert lc.state() == "unconfigured"
+    probe.wait(lambda: publisher_count(probe, "bank_command") == 0, "the publishers destroyed by cleanup")
+
+    # A configure-time parameter can be changed while unconfigured, and the next configure uses it.
+    client = probe.helper.node.create_client(SetParameters, f"{probe.node_name}/set_parameters")
+    result = probe.helper.call(client, SetParameters.Request(parameters=[parameter("solver.nodes", 60)]),
+                               processes=[process]).results[0]
+    assert result.successful, result.reason
+    assert lc.trigger(Transition.TRANSITION_CONFIGURE) and lc.trigger(Transition.TRANSITION_ACTIVATE)
+    plan = probe.settle(RIGHT_BASE)
+    assert len(plan.x) == 61 and plan.turn_direction == -1
+    assert_ends_at_threshold(plan)
+
+    assert lc.trigger(Transition.TRANSITION_ACTIVE_SHUTDOWN)
+    assert lc.state() == "finalized"
+    process.check_alive()
+
+
+def test_command_timer_keeps_its_rate_while_planning(spawn_ros, ros_node):
+    """Plans at N = 400 back to back (replan_period 0.01 s): bank_command still every 20 ms."""
+    rate = 50.0
+    params = {**NODE_ARGS, "solver.nodes": 400, "command_rate": rate, "replan_period": 0.01}
+    process = spawn_ros("homotopy_guidance_node", *ros_args(params, "-r", "__ns:=/timing"))
+    probe = Probe(ros_node, process, ns="/timing")
+    probe.wait(lambda: probe.commands, "the first bank_command", timeout=30.0)
+    probe.settle(LEFT_BASE)
+    t0, n_cmd = probe.now(), len(probe.commands)
+    end = time.monotonic() + 3.0
+    scenarios = [LEFT_BASE, RIGHT_BASE]
+    probe.drive(lambda t: state_msg(t, scenarios[int(t * 20) % 2]), lambda: time.monotonic() > end,
+                "the end of the planning window", period=0.05)
+    stamps = [seconds(c.header.stamp) for c in probe.commands[n_cmd:]]
+    plans = [p for p in probe.paths if seconds(p.header.stamp) >= t0]
+    window = stamps[-1] - stamps[0]
+    busy = sum(p.solve_time for p in plans) / window
+    gaps = np.diff(stamps)
+    stats = f"{len(plans)} plans, busy {busy:.0%}, gaps p50/p95/max {np.percentile(gaps, [50, 95, 100])} s"
+    assert len(plans) >= 20 and busy > 0.3, stats  # the planner really was busy
+    # A timer blocked by the solves would lose about `busy` of its periods; rcl skips missed
+    # periods, so the count shows it. (Max gaps depend on the machine's load: not asserted.)
+    assert len(stamps) >= 0.9 * rate * window, stats
+    assert np.percentile(gaps, 50) == pytest.approx(1.0 / rate, rel=0.1), stats
+    assert np.percentile(gaps, 95) < 2.0 / rate, stats
