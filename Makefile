@@ -28,12 +28,11 @@ $(STAMP): $(SETUP_INPUTS) $(if $(wildcard ros2_ws/install/local_setup.bash),,FOR
 	PYTHON=$(PYTHON) ros2_ws/bootstrap.sh
 	touch $@
 
-# Until the guidance node exists: the core solver on the seed paper's Fig. 1 case.
+# The guidance node (its own process, real DDS) on a scripted engine-out state 4 km abeam
+# the threshold heading downwind: prints the plan and writes build/demo/approach.png.
 demo: setup
 	mkdir -p build/demo
-	$(ACTIVATE) && homotopy-core approach --x0 -1 --y0 -0.5 --psi0 2.356194490192345 --rf 2 \
-		--plot build/demo/approach.png
-	@echo "plot: build/demo/approach.png"
+	$(ACTIVATE) && homotopy_guidance_demo --out build/demo
 
 # pytest exit 5 = no tests collected: a failure here, CI must not pass having run nothing.
 test: setup
