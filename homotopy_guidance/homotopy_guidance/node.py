@@ -82,7 +82,7 @@ PARAMS = (
     Param("solver.nodes", 100, "discretisation nodes N of the solver", 4, 2000, "nodes", live=False),
     Param("solver.steps", 20, "homotopy steps per solve (fixed work)", 1, 1000, "steps"),
     Param("command_rate", 20.0, "bank_command rate (Hz)", 1.0, 500.0, live=False),
-    Param("replan_period", 1.0, "replan at most this often without deviation (s)", 0.01, 600.0),
+    Param("replan_period", 1.0, "replan from the latest state this long after the last plan (s)", 0.01, 600.0),
     Param("input_timeout", 1.0, "input older than this is STALE: wings level (s)", 0.01, 600.0),
     Param("airspeed", 0.0, "airspeed override (m/s); 0: use the measured speed", 0.0, 400.0, "airspeed"),
     Param("envelope.radius", 50000.0, "largest accepted distance from the threshold (m)", 10.0, 1e7,
@@ -340,6 +340,8 @@ class GuidanceNode(Node):
         self._publish_diagnostics()
 
     def _on_command_timer(self) -> None:
+        if not self._active:  # a tick already taken by the executor when deactivate ran
+            return
         now = self.get_clock().now()
         cmd = self._guidance.command(now.nanoseconds * 1e-9)
         self._entities["bank_command"].publish(

@@ -487,11 +487,19 @@ def publisher_count(probe: Probe, topic: str) -> int:
 
 
 def test_lifecycle_transitions_through_the_services(spawn_ros, ros_node):
-    process = spawn_ros("homotopy_guidance_node", *ros_args({**NODE_ARGS, "autostart": False}, "-r", "__ns:=/lc"))
+    params = {**NODE_ARGS, "autostart": False, "turn": "sideways"}  # inconsistent: configure must fail
+    process = spawn_ros("homotopy_guidance_node", *ros_args(params, "-r", "__ns:=/lc"))
     probe = Probe(ros_node, process, ns="/lc")
     lc = Lifecycle(probe)
     assert lc.state() == "unconfigured"
+    assert not lc.trigger(Transition.TRANSITION_CONFIGURE)
+    assert lc.state() == "unconfigured"
+    assert "configure failed: turn must be one of" in process.output()
     assert publisher_count(probe, "bank_command") == 0
+    client = probe.helper.node.create_client(SetParameters, f"{probe.node_name}/set_parameters")
+    result = probe.helper.call(client, SetParameters.Request(parameters=[parameter("turn", "auto")]),
+                               processes=[process]).results[0]
+    assert result.successful, result.reason
     assert lc.trigger(Transition.TRANSITION_CONFIGURE)
     assert lc.state() == "inactive"
     probe.wait(lambda: publisher_count(probe, "bank_command") and publisher_count(probe, "approach_path"),
@@ -519,7 +527,6 @@ def test_lifecycle_transitions_through_the_services(spawn_ros, ros_node):
     probe.wait(lambda: publisher_count(probe, "bank_command") == 0, "the publishers destroyed by cleanup")
 
     # A configure-time parameter can be changed while unconfigured, and the next configure uses it.
-    client = probe.helper.node.create_client(SetParameters, f"{probe.node_name}/set_parameters")
     result = probe.helper.call(client, SetParameters.Request(parameters=[parameter("solver.nodes", 60)]),
                                processes=[process]).results[0]
     assert result.successful, result.reason
