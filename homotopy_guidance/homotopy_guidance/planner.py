@@ -242,10 +242,11 @@ class Planner:
             candidates = self._solve_branches(
                 xr / dist, yr / dist, psi_r, length / dist, dist, turn or self.cfg.turn, previous
             )
+            # _choose converts to SI: airspeed**2 raises OverflowError for airspeed > ~1e154 m/s
+            return self._choose(s, candidates, length, dist, t0)
         except (ArithmeticError, np.linalg.LinAlgError, ValueError) as exc:
             # e.g. SingularSystemError from the costate estimate of a degenerate geometry
             return self._failed(s, Status.NOT_CONVERGED, f"solver failed: {exc}", t0)
-        return self._choose(s, candidates, length, dist, t0)
 
     def _solve_branches(self, x0, y0, psi_r, rf, dist, turn, previous) -> list[hc.ApproachResult]:
         """Solve the wanted turn branches; the branch of the plan in force warm-starts."""
