@@ -68,6 +68,8 @@ from homotopy_guidance.planner import (
 )
 
 NS = 1_000_000_000
+SETTLE = 0.03
+"""Live: real seconds given to the node to take the samples in flight before a time-triggered replan."""
 
 
 # ------------------------------------------------------------------------------ parameters
@@ -553,6 +555,10 @@ class LockStep:
 
     def step(self, t_ns: int, raw: bytes, sample: StateSample | str) -> str:
         """One sample through the protocol; returns the mirror's rejection reason ('' if accepted)."""
+        if self.mirror.guidance.due(t_ns * 1e-9) is not None:
+            # The latest sample becomes due by time alone at this clock step: the node must have
+            # taken it (and every one before) before its clock moves, or it would plan an older one.
+            self.link.spin_until(lambda: False, SETTLE)
         self._advance_clock(t_ns)
         expected = self.mirror.clock(t_ns)
         if expected is not None:

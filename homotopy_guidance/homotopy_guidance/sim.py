@@ -18,7 +18,9 @@ Integration is RK4 at ``DT`` with the command held over a step.
 
 Time: the simulator owns the clock. It publishes ``/clock`` every step and runs the guidance node
 with ``use_sim_time:=true``, pacing the steps at ``--speed`` x real time (so a 100 s approach at
-speed 10 takes about 10 s). Before the first step it holds the clock at 0, publishing the initial
+speed 10 takes about 10 s). At every tick of the node's command rate the sim waits (up to
+``COMMAND_WAIT`` real seconds) for the node's ``bank_command`` of that tick, so a loaded machine
+slows the sim down instead of starving the aircraft of commands. Before the first step it holds the clock at 0, publishing the initial
 state, until the node has published its first plan (the start-up of the node, numba compilation
 included, is not part of the flight). After that the node runs free: plans arrive when the node
 has computed them, ``speed`` times later in sim time than in a real flight, a conservative
@@ -55,6 +57,8 @@ DT = 0.02
 """Integration and /clock step (s of sim time)."""
 STATE_RATE = 10.0
 """aircraft_state publication rate (Hz of sim time)."""
+COMMAND_WAIT = 0.5
+"""Real seconds the sim waits at each command tick for the node's bank_command of that tick."""
 SCENARIO_DIR = Path(__file__).parent / "scenarios"
 NODE_NAME = "homotopy_guidance"
 
@@ -255,6 +259,7 @@ class SimLink:
         self.plans: list[Any] = []
         self.command: Any = None
         self.commands = 0
+        self.command_time = -math.inf
         self.node.create_subscription(ApproachPath, "approach_path", self.plans.append, latched)
         self.node.create_subscription(BankCommand, "bank_command", self._on_command, 10)
         self._clock, self._state = Clock, AircraftState
@@ -262,6 +267,16 @@ class SimLink:
     def _on_command(self, msg: Any) -> None:  # noqa: ANN401
         self.command = msg
         self.commands += 1
+        self.command_time = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+
+    def wait_command(self, tick: float, timeout: float) -> bool:
+        """Spin until the node's command for the tick at ``tick`` (sim time) has arrived."""
+        end = time.monotonic() + timeout
+        while self.command_time < tick - 1e-6:
+            if time.monotonic() > end:
+                return False
+            self.executor.spin_once(timeout_sec=0.002)
+        return True
 
     def publish(self, t: float, sample: StateSample | None) -> None:
         """/clock = t, and the state if given."""
@@ -310,6 +325,7 @@ def fly(link: SimLink, sc: Scenario, speed: float, proc: Any, timeout: float) ->
     wait_first_plan(link, sample_of(s, m, frame), proc, timeout)
     limit = T0 + 3.0 * float(sc.guidance.get("downrange.length", 6000.0)) / m.airspeed + 120.0
     per_state = round(1.0 / (STATE_RATE * DT))
+    period = 1.0 / float(sc.guidance.get("command_rate", 20.0))
     real0, n = time.monotonic(), 0
     while s.t < limit and flight.crossing is None:
         if n % per_state == 0:
@@ -320,6 +336,8 @@ def fly(link: SimLink, sc: Scenario, speed: float, proc: Any, timeout: float) ->
             link.publish(s.t, None)
         ahead = (s.t - T0) / speed - (time.monotonic() - real0) if speed > 0 else 0.0
         link.spin(max(ahead, 0.0))
+        if math.floor(s.t / period + 1e-9) > math.floor((s.t - DT) / period + 1e-9):
+            link.wait_command(math.floor(s.t / period + 1e-9) * period, COMMAND_WAIT)
         cmd = link.command
         bank_cmd, rate_ff = (cmd.bank_angle, cmd.bank_rate) if cmd is not None else (0.0, 0.0)
         nxt = step(s, bank_cmd, rate_ff, m)
