@@ -20,11 +20,11 @@ Time: the simulator owns the clock. It publishes ``/clock`` every step and runs 
 with ``use_sim_time:=true``, pacing the steps at ``--speed`` x real time (so a 100 s approach at
 speed 10 takes about 10 s). At every tick of the node's command rate the sim waits (up to
 ``COMMAND_WAIT`` real seconds) for the node's ``bank_command`` of that tick, so a loaded machine
-slows the sim down instead of starving the aircraft of commands. Before the first step it holds the clock at 0, publishing the initial
-state, until the node has published its first plan (the start-up of the node, numba compilation
-included, is not part of the flight). After that the node runs free: plans arrive when the node
-has computed them, ``speed`` times later in sim time than in a real flight, a conservative
-handicap for the loop.
+slows the sim down instead of starving the aircraft of commands. Before the first step it holds
+the clock at ``T0``, publishing the initial state, until the node has published its first plan
+(the start-up of the node, numba compilation included, is not part of the flight). After that
+the planning runs free: a plan arrives when the node has computed it, ``speed`` times later in
+sim time than in a real flight, a conservative handicap for the loop.
 
 The flight ends when the aircraft crosses the runway threshold line (runway-frame x from < 0 to
 >= 0; the values there are interpolated between the two steps) or after a time limit. The result:
