@@ -46,12 +46,13 @@ fi
 # pip and setuptools first, so the editable install below builds with the pinned ones.
 pip_install -q "${PINS[@]}" --upgrade pip setuptools wheel
 pip_install -q "${PINS[@]}" -r "$WS/requirements.txt"
-# The project's own pip package, editable (code changes need no re-install). Compat mode
+# The project's own pip package with its test and bench extras (pytest, hypothesis,
+# casadi), editable: code changes need no re-install. Compat mode
 # puts homotopy_core/ itself on sys.path (a .pth): with setuptools' default import hook,
 # the folder homotopy_core/ at the repo root would shadow the package as a namespace
 # package whenever the cwd is the repo root (python -m pytest, python -c ...).
 pip_install -q "${PINS[@]}" --no-build-isolation --config-settings editable_mode=compat \
-    -e "$ROOT/homotopy_core[test]"
+    -e "$ROOT/homotopy_core[test,bench]"
 if [[ "$MODE" == "--lock" ]]; then
     "$PY" "$WS/lock.py" freeze "$LOCK"
     log "wrote $LOCK"
