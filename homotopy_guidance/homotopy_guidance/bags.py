@@ -27,9 +27,10 @@ Every failure is a :class:`BagError` with a message for a person; the CLIs exit 
 from __future__ import annotations
 
 import json
+import sqlite3
 import struct
-from collections.abc import Callable, Iterator
-from dataclasses import dataclass, field
+from collections.abc import Iterator
+from dataclasses import dataclass
 from functools import lru_cache
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -204,7 +205,7 @@ class BagReader:
         try:
             self._reader = Reader(target)
             self._reader.open()
-        except (ReaderError, OSError, ValueError, KeyError, AssertionError) as err:
+        except (ReaderError, OSError, ValueError, KeyError, AssertionError, sqlite3.DatabaseError) as err:
             raise BagError(f"{self.path}: cannot open the {self.storage} bag (truncated or corrupt?): "
                            f"{err}") from err
 
@@ -255,7 +256,7 @@ class BagReader:
                 index += 1
                 msg = self._decode(raw, conn.msgtype, topic.name, index)
                 yield t_ns, ((msg, bytes(raw)) if keep_raw else msg)
-        except ReaderError as err:
+        except (ReaderError, sqlite3.DatabaseError, OSError, struct.error, EOFError) as err:
             raise BagError(f"{self.path}: the bag is truncated or corrupt after {index} message(s) of "
                            f"{topic.name}: {err}") from err
 
@@ -288,36 +289,50 @@ def sample_from_message(msg: Any, msgtype: str) -> StateSample:
     raise BagError(f"cannot convert {msgtype} to a state sample")
 
 
-@dataclass
-class StateStream:
-    """Samples of one topic of an input bag (see :func:`read_states`)."""
+class StateSource:
+    """The state samples of one topic of an input bag, read as they are consumed.
 
-    info: BagInfo
-    topic: TopicInfo
-    samples: list[tuple[int, StateSample | str]] = field(default_factory=list)
-    """(bag time in ns, sample or the reason it could not be converted), in bag-time order."""
-    raw: list[bytes] = field(default_factory=list)
-    """The CDR bytes of each message (the live replay publishes them unchanged)."""
+    Iterating yields ``(bag time ns, sample or the reason it could not be converted, CDR bytes)``
+    in bag-time order; a decoding error or a corrupt storage part raises :class:`BagError` at the
+    message where it happens, after everything before it was yielded (and processed). Use as a
+    context manager (closes the bag).
+    """
 
+    def __init__(self, path: str | Path, topic: str = "") -> None:
+        self.bag = BagReader(path)
+        try:
+            self.topic = self.bag.state_topic(topic)
+        except BaseException:
+            self.bag.close()
+            raise
+        self.info = self.bag.info()
 
-def read_states(path: str | Path, topic: str = "", progress: Callable[[int, int], None] | None = None
-                ) -> StateStream:
-    """Every state sample of a bag, with ``progress(done, total)`` calls while reading."""
-    with BagReader(path) as bag:
-        chosen = bag.state_topic(topic)
-        stream = StateStream(bag.info(), chosen)
-        for t_ns, (msg, raw) in bag.messages(chosen, keep_raw=True):
+    def __enter__(self) -> Self:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    def close(self) -> None:
+        """Close the bag."""
+        self.bag.close()
+
+    def __len__(self) -> int:
+        return self.topic.count
+
+    def __iter__(self) -> Iterator[tuple[int, StateSample | str, bytes]]:
+        for t_ns, (msg, raw) in self.bag.messages(self.topic, keep_raw=True):
             try:
-                sample: StateSample | str = sample_from_message(msg, chosen.msgtype)
+                sample: StateSample | str = sample_from_message(msg, self.topic.msgtype)
             except ValueError as err:
                 sample = str(err)
-            stream.samples.append((t_ns, sample))
-            stream.raw.append(raw)
-            if progress is not None:
-                progress(len(stream.samples), chosen.count)
-    if not stream.samples:
-        raise BagError(f"{path}: topic {chosen.name} has no messages")
-    return stream
+            yield t_ns, sample, raw
+
+
+def read_states(path: str | Path, topic: str = "") -> list[tuple[int, StateSample | str]]:
+    """Every (bag time ns, sample or rejection reason) of a bag's state topic."""
+    with StateSource(path, topic) as source:
+        return [(t, s) for t, s, _ in source]
 
 
 # ------------------------------------------------------------------------------------- writing

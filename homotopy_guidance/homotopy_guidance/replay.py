@@ -55,8 +55,8 @@ import yaml
 from homotopy_guidance.bags import (
     BagError,
     OutputBag,
+    StateSource,
     output_bag_for_replay,
-    read_states,
 )
 from homotopy_guidance.planner import (
     Command,
@@ -195,14 +195,13 @@ class Schedule:
 
 
 # ------------------------------------------------------------------------------ offline
-def run_offline(samples: list[tuple[int, StateSample | str]], settings: Any, out: OutputBag | None = None,
-                progress: Callable[[int, int], None] | None = None) -> Record:
-    """Feed the samples in bag time through Guidance (no DDS); write the node's outputs to ``out``."""
+def run_offline(source: Any, settings: Any, out: OutputBag | None = None,  # noqa: ANN401
+                progress: Callable[[int, int], None] | None = None, rec: Record | None = None) -> Record:
+    """Feed ``(t_ns, sample, raw)`` items in bag time through Guidance (no DDS); outputs into ``out``."""
     from homotopy_guidance import conversions
 
-    guidance, rec = new_guidance(settings), Record()
-    frame = settings.guidance.frame_id
-    name = "homotopy_guidance"
+    guidance, rec = new_guidance(settings), rec if rec is not None else Record()
+    frame, name = settings.guidance.frame_id, "homotopy_guidance"
 
     def on_plan(p: Plan, now: float) -> None:
         msg = conversions.approach_path(p, guidance.plan_in_force)
@@ -213,7 +212,7 @@ def run_offline(samples: list[tuple[int, StateSample | str]], settings: Any, out
         _write(out, "/diagnostics", t_ns, _diagnostics(conversions, name, guidance, now))
 
     schedule = Schedule(guidance, settings.command_rate, on_plan)
-    for i, (t_ns, sample) in enumerate(samples):
+    for t_ns, sample, _ in source:
         for tick in schedule.ticks(t_ns):
             _offline_command(guidance, rec, out, tick, frame)
         schedule.clock(t_ns)
@@ -225,7 +224,7 @@ def run_offline(samples: list[tuple[int, StateSample | str]], settings: Any, out
         else:
             rec.states.append(sample)
         if progress is not None:
-            progress(i + 1, len(samples))
+            progress(rec.messages, len(source))
     return rec
 
 
@@ -322,36 +321,56 @@ def parse_args(args: list[str] | None) -> argparse.Namespace:
 def main(args: list[str] | None = None) -> int:
     """Console script ``homotopy_guidance_replay``."""
     ns = parse_args(args)
-    progress = Progress("replay", enabled=not ns.json or sys.stderr.isatty())
-    out = None
+    rec, out, source = Record(), None, None
     try:
-        values = params_from_file(ns.params)
-        settings = settings_from(values)
-        stream = read_states(ns.input, ns.topic, Progress("reading", enabled=progress.enabled))
+        settings = settings_from(params_from_file(ns.params))
+        source = StateSource(ns.input, ns.topic)
         out = output_bag_for_replay(ns.out, ns.storage) if ns.out else None
+        progress = Progress("replay", enabled=not ns.json or sys.stderr.isatty())
         if ns.offline:
-            rec = run_offline(stream.samples, settings, out, progress)
+            run_offline(source, settings, out, progress, rec)
         else:
-            rec = run_live(stream, settings, ns, out, progress)
+            run_live(source, settings, ns, out, progress, rec)
     except BagError as err:
-        print(f"homotopy_guidance_replay: error: {err}", file=sys.stderr)
+        print(f"homotopy_guidance_replay: error: {err}{_kept(out)}", file=sys.stderr)
         return 2
     except LiveError as err:
-        print(f"homotopy_guidance_replay: live replay failed: {err}", file=sys.stderr)
+        print(f"homotopy_guidance_replay: live replay failed: {err}{_kept(out)}", file=sys.stderr)
         return 1
     finally:
-        if out is not None:
-            out.close()
-    summary = summarize(rec, "offline" if ns.offline else "live", str(ns.input), stream.topic.name)
-    if ns.out:
-        summary["output"] = {"path": str(ns.out), "counts": dict(out.counts)}
+        for closing in (out, source):
+            if closing is not None:
+                closing.close()
+    if rec.messages == 0:
+        print(f"homotopy_guidance_replay: error: {ns.input}: topic {source.topic.name} has no messages",
+              file=sys.stderr)
+        return 2
+    report_and_print(rec, settings, ns, source, out)
+    return 0
+
+
+def _kept(out: OutputBag | None) -> str:
+    """What the output bag keeps after an error (it is closed properly in any case)."""
+    if out is None:
+        return ""
+    counts = ", ".join(f"{k} {v}" for k, v in out.counts.items())
+    return f" (output bag {out.path} closed with what was written: {counts})"
+
+
+def report_and_print(rec: Record, settings: Any, ns: argparse.Namespace, source: StateSource,  # noqa: ANN401
+                     out: OutputBag | None) -> None:
+    """Summary (text or JSON) and the optional PNG report."""
+    summary = summarize(rec, "offline" if ns.offline else "live", str(ns.input), source.topic.name)
+    summary["storage"] = source.info.storage
+    if out is not None:
+        summary["output"] = {"path": str(out.path), "counts": dict(out.counts)}
     if ns.report:
         replay_report(rec, settings.guidance, ns.report, f"replay of {Path(ns.input).name} ({summary['mode']})")
         summary["report"] = ns.report
-    print(json.dumps(summary, indent=2) if ns.json else "", end="\n" if ns.json else "")
-    if not ns.json:
+    if ns.json:
+        print(json.dumps(summary, indent=2))
+    else:
         print_summary(summary)
-    return 0
 
 
 class LiveError(Exception):
@@ -595,8 +614,8 @@ class LockStep:
         link.path_stamps.remove(want)
 
 
-def run_live(stream: Any, settings: Any, ns: argparse.Namespace, out: OutputBag | None,
-             progress: Callable[[int, int], None] | None = None) -> Record:
+def run_live(source: Any, settings: Any, ns: argparse.Namespace, out: OutputBag | None,
+             progress: Callable[[int, int], None] | None = None, rec: Record | None = None) -> Record:
     """Lock-step replay through a live node (spawned, DDS-isolated, unless ``--no-spawn``)."""
     import tempfile
 
@@ -610,10 +629,10 @@ def run_live(stream: Any, settings: Any, ns: argparse.Namespace, out: OutputBag 
         proc = spawn_node(str(params) if params else None)
     context = rclpy.Context()
     rclpy.init(context=context)
-    rec = Record()
-    link = LiveLink(context, stream.topic.msgtype, out, rec)
+    rec = rec if rec is not None else Record()
+    link = LiveLink(context, source.topic.msgtype, out, rec)
     try:
-        _drive(LockStep(link, settings, proc, ns.timeout), stream, rec, ns.rate, progress)
+        _drive(LockStep(link, settings, proc, ns.timeout), source, rec, ns.rate, progress)
         link.spin_until(lambda: False, 0.2)  # the last commands and diagnostics
     except LiveError as err:
         log = stop_node(proc) if proc is not None else ""
@@ -627,12 +646,14 @@ def run_live(stream: Any, settings: Any, ns: argparse.Namespace, out: OutputBag 
     return rec
 
 
-def _drive(lock: LockStep, stream: Any, rec: Record, rate: float,
+def _drive(lock: LockStep, source: Any, rec: Record, rate: float,  # noqa: ANN401
            progress: Callable[[int, int], None] | None) -> None:
     lock.wait_ready()
-    start_real, t0 = time.monotonic(), stream.samples[0][0]
-    lock.preroll(t0)
-    for i, ((t_ns, sample), raw) in enumerate(zip(stream.samples, stream.raw, strict=True)):
+    start_real, t0 = time.monotonic(), None
+    for t_ns, sample, raw in source:
+        if t0 is None:
+            t0 = t_ns
+            lock.preroll(t0)
         if rate > 0.0:
             lag = (t_ns - t0) * 1e-9 / rate - (time.monotonic() - start_real)
             if lag > 0.0:
@@ -644,7 +665,7 @@ def _drive(lock: LockStep, stream: Any, rec: Record, rate: float,
         else:
             rec.states.append(sample)
         if progress is not None:
-            progress(i + 1, len(stream.samples))
+            progress(rec.messages, len(source))
 
 
 # ------------------------------------------------------------------------------ report
