@@ -283,22 +283,25 @@ def print_summary(s: dict[str, Any]) -> None:
 
 
 class Progress:
-    """A one-line progress indicator on stderr for long inputs (silent below ``minimum`` items)."""
+    """Progress of a long input on stderr: one updating line on a terminal, else a line per quarter."""
 
     def __init__(self, label: str, minimum: int = 200, enabled: bool = True) -> None:
         self.label, self.minimum, self.enabled = label, minimum, enabled
-        self._last = 0.0
+        self.tty = sys.stderr.isatty()
+        self._last, self._quarter = 0.0, 0
 
     def __call__(self, done: int, total: int) -> None:
         if not self.enabled or total < self.minimum:
             return
-        now = time.monotonic()
-        if done < total and now - self._last < 0.5:
-            return
-        self._last = now
-        end = "\n" if done >= total else ""
-        print(f"\r{self.label}: {done}/{total} ({100.0 * done / max(total, 1):.0f}%)", end=end, file=sys.stderr,
-              flush=True)
+        text = f"{self.label}: {done}/{total} messages ({100.0 * done / max(total, 1):.0f}%)"
+        if self.tty:
+            now = time.monotonic()
+            if done >= total or now - self._last >= 0.25:
+                self._last = now
+                print(f"\r{text}", end="\n" if done >= total else "", file=sys.stderr, flush=True)
+        elif 4 * done >= (self._quarter + 1) * total:
+            self._quarter = 4 * done // total
+            print(text, file=sys.stderr, flush=True)
 
 
 # ------------------------------------------------------------------------------ CLI
@@ -315,6 +318,7 @@ def parse_args(args: list[str] | None) -> argparse.Namespace:
     p.add_argument("--topic", default="", help="input topic (default: the first usable one)")
     p.add_argument("--storage", default="mcap", choices=("mcap", "sqlite3"), help="output storage")
     p.add_argument("--timeout", type=float, default=30.0, help="live: seconds to wait for the node")
+    p.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
     return p.parse_args(args)
 
 
@@ -326,7 +330,7 @@ def main(args: list[str] | None = None) -> int:
         settings = settings_from(params_from_file(ns.params))
         source = StateSource(ns.input, ns.topic)
         out = output_bag_for_replay(ns.out, ns.storage) if ns.out else None
-        progress = Progress("replay", enabled=not ns.json or sys.stderr.isatty())
+        progress = Progress("replay", enabled=not ns.quiet)
         if ns.offline:
             run_offline(source, settings, out, progress, rec)
         else:
