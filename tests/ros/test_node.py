@@ -138,6 +138,21 @@ class Probe:
         finally:
             self.helper.node.destroy_timer(timer)
 
+    def call(self, client, request, timeout: float = 10.0, attempts: int = 3) -> object:  # noqa: ANN001
+        """Call a service of the node. Fast DDS may drop a response when the server has not yet
+        matched this client's response reader (the server logs "failed to send response"): the
+        request is sent again, so only idempotent requests may use ``attempts`` > 1."""
+        self.wait(client.service_is_ready, f"service {client.srv_name}")
+        for attempt in range(attempts):
+            future = client.call_async(request)
+            try:
+                return self.wait(future.done, f"a response from {client.srv_name}", timeout) and future.result()
+            except AssertionError:
+                client.remove_pending_request(future)
+                if attempt == attempts - 1:
+                    raise
+        raise AssertionError("attempts must be >= 1")
+
     def plan_after(self, t0: float, status: int | None = None) -> ApproachPath | None:
         """The newest approach_path planned from a state stamped at or after t0 (and with ``status``)."""
         for msg in reversed(self.paths):
@@ -351,20 +366,17 @@ def test_plan_approach_service_leaves_the_plan_in_force(module_node):
     n_paths = len(probe.paths)
     request = PlanApproach.Request(state=state_msg(probe.now(), RIGHT_BASE), downrange=12000.0,
                                    turn=PlanApproach.Request.TURN_LEFT)
-    response = probe.helper.call(client, request, processes=[probe.process])
+    response = probe.call(client, request)
     path = response.path
     assert path.status == OK, path.message
     assert path.turn_direction == 1 and path.downrange == pytest.approx(12000.0)
     assert_ends_at_threshold(path)
     assert path.header == request.state.header
-    auto = probe.helper.call(client, PlanApproach.Request(state=state_msg(probe.now(), RIGHT_BASE)),
-                             processes=[probe.process]).path
+    auto = probe.call(client, PlanApproach.Request(state=state_msg(probe.now(), RIGHT_BASE))).path
     assert auto.status == OK and auto.turn_direction == -1 and auto.downrange == pytest.approx(RIGHT_BASE[3])
-    bad = probe.helper.call(client, PlanApproach.Request(state=state_msg(probe.now(), RIGHT_BASE), turn=7),
-                            processes=[probe.process]).path
+    bad = probe.call(client, PlanApproach.Request(state=state_msg(probe.now(), RIGHT_BASE), turn=7)).path
     assert bad.status == INVALID_INPUT and "turn" in bad.message
-    short = probe.helper.call(client, PlanApproach.Request(state=state_msg(probe.now(), TOO_SHORT)),
-                              processes=[probe.process]).path
+    short = probe.call(client, PlanApproach.Request(state=state_msg(probe.now(), TOO_SHORT))).path
     assert short.status == INFEASIBLE and len(short.x) == 0
     assert len(probe.paths) == n_paths  # the service published nothing
     latched = latched_now(probe)
@@ -382,7 +394,7 @@ def parameter(name: str, value: object) -> Parameter:
 
 def get_parameters(probe: Probe, names: list[str]) -> list[object]:
     client = probe.helper.node.create_client(GetParameters, f"{probe.node_name}/get_parameters")
-    values = probe.helper.call(client, GetParameters.Request(names=names), processes=[probe.process]).values
+    values = probe.call(client, GetParameters.Request(names=names)).values
     fields = {ParameterType.PARAMETER_BOOL: "bool_value", ParameterType.PARAMETER_INTEGER: "integer_value",
               ParameterType.PARAMETER_DOUBLE: "double_value", ParameterType.PARAMETER_STRING: "string_value"}
     return [getattr(v, fields[v.type]) for v in values]
@@ -413,7 +425,7 @@ def test_invalid_parameter_set_is_rejected_and_changes_nothing(module_node, kind
     probe.wait(lambda: latched_now(probe).header == in_force.header, "the plan in force latched")
     client = probe.helper.node.create_client(SetParametersAtomically, f"{probe.node_name}/set_parameters_atomically")
     request = SetParametersAtomically.Request(parameters=[parameter(n, v) for n, v in changes])
-    result = probe.helper.call(client, request, processes=[probe.process]).result
+    result = probe.call(client, request).result
     assert not result.successful
     assert reason in result.reason
     assert get_parameters(probe, names) == before
@@ -426,16 +438,14 @@ def test_valid_parameter_set_takes_effect(module_node):
     probe = module_node
     client = probe.helper.node.create_client(SetParameters, f"{probe.node_name}/set_parameters")
     try:
-        result = probe.helper.call(client, SetParameters.Request(parameters=[parameter("turn", "left")]),
-                                   processes=[probe.process]).results[0]
+        result = probe.call(client, SetParameters.Request(parameters=[parameter("turn", "left")])).results[0]
         assert result.successful, result.reason
         t0 = probe.now()
         plan = probe.drive(lambda t: state_msg(t, LONG_RIGHT_BASE), lambda: probe.plan_after(t0, OK),
                            "a forced left-hand plan")
         assert plan.turn_direction == 1  # right would be natural (and cheaper) here
     finally:
-        probe.helper.call(client, SetParameters.Request(parameters=[parameter("turn", "auto")]),
-                          processes=[probe.process])
+        probe.call(client, SetParameters.Request(parameters=[parameter("turn", "auto")]))
     assert probe.settle(LONG_RIGHT_BASE).turn_direction == -1
 
 
@@ -464,12 +474,21 @@ class Lifecycle:
         self.change = node.create_client(ChangeState, f"{probe.node_name}/change_state")
         self.get = node.create_client(GetState, f"{probe.node_name}/get_state")
 
+    GOALS = {Transition.TRANSITION_CONFIGURE: "inactive", Transition.TRANSITION_ACTIVATE: "active",
+             Transition.TRANSITION_DEACTIVATE: "inactive", Transition.TRANSITION_CLEANUP: "unconfigured",
+             Transition.TRANSITION_ACTIVE_SHUTDOWN: "finalized"}
+
     def state(self) -> str:
-        return self.probe.helper.call(self.get, GetState.Request(), processes=[self.probe.process]).current_state.label
+        return self.probe.call(self.get, GetState.Request()).current_state.label
 
     def trigger(self, transition: int) -> bool:
+        """Request a transition; whether it succeeded (from the state, should the response be lost)."""
         request = ChangeState.Request(transition=Transition(id=transition))
-        return self.probe.helper.call(self.change, request, timeout=60.0, processes=[self.probe.process]).success
+        try:
+            return self.probe.call(self.change, request, timeout=30.0, attempts=1).success
+        except AssertionError:
+            self.probe.process.check_alive()
+            return self.state() == self.GOALS[transition]
 
 
 def publish_for(probe: Probe, seconds_: float) -> None:
@@ -497,8 +516,7 @@ def test_lifecycle_transitions_through_the_services(spawn_ros, ros_node):
     assert "configure failed: turn must be one of" in process.output()
     assert publisher_count(probe, "bank_command") == 0
     client = probe.helper.node.create_client(SetParameters, f"{probe.node_name}/set_parameters")
-    result = probe.helper.call(client, SetParameters.Request(parameters=[parameter("turn", "auto")]),
-                               processes=[process]).results[0]
+    result = probe.call(client, SetParameters.Request(parameters=[parameter("turn", "auto")])).results[0]
     assert result.successful, result.reason
     assert lc.trigger(Transition.TRANSITION_CONFIGURE)
     assert lc.state() == "inactive"
@@ -527,8 +545,7 @@ def test_lifecycle_transitions_through_the_services(spawn_ros, ros_node):
     probe.wait(lambda: publisher_count(probe, "bank_command") == 0, "the publishers destroyed by cleanup")
 
     # A configure-time parameter can be changed while unconfigured, and the next configure uses it.
-    result = probe.helper.call(client, SetParameters.Request(parameters=[parameter("solver.nodes", 60)]),
-                               processes=[process]).results[0]
+    result = probe.call(client, SetParameters.Request(parameters=[parameter("solver.nodes", 60)])).results[0]
     assert result.successful, result.reason
     assert lc.trigger(Transition.TRANSITION_CONFIGURE) and lc.trigger(Transition.TRANSITION_ACTIVATE)
     plan = probe.settle(RIGHT_BASE)
@@ -560,8 +577,10 @@ def test_command_timer_keeps_its_rate_while_planning(spawn_ros, ros_node):
     gaps = np.diff(stamps)
     stats = f"{len(plans)} plans, busy {busy:.0%}, gaps p50/p95/max {np.percentile(gaps, [50, 95, 100])} s"
     assert len(plans) >= 20 and busy > 0.3, stats  # the planner really was busy
-    # A timer blocked by the solves would lose about `busy` of its periods; rcl skips missed
-    # periods, so the count shows it. (Max gaps depend on the machine's load: not asserted.)
-    assert len(stamps) >= 0.9 * rate * window, stats
+    # A timer blocked by the solves would lose a large part of its periods (rcl skips missed
+    # periods, so the count shows it) and have gaps of a solve time. Bounds leave room for a
+    # loaded 2-core machine (measured there: 90-100 % of the periods, p95 gap 36-41 ms); max
+    # gaps depend on the load and are not asserted.
+    assert len(stamps) >= 0.8 * rate * window, stats
     assert np.percentile(gaps, 50) == pytest.approx(1.0 / rate, rel=0.1), stats
-    assert np.percentile(gaps, 95) < 2.0 / rate, stats
+    assert np.percentile(gaps, 95) < 2.5 / rate, stats
