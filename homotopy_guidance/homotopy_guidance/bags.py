@@ -44,6 +44,7 @@ from rosbags.interfaces import (
     QosTime,
 )
 from rosbags.rosbag2 import Reader, ReaderError, StoragePlugin, Writer, WriterError
+from rosbags.serde import SerdeError
 from rosbags.typesys import Stores, TypesysError, get_types_from_msg, get_typestore
 from rosbags.typesys.store import Typestore
 
@@ -263,7 +264,7 @@ class BagReader:
     def _decode(self, raw: bytes, msgtype: str, topic: str, index: int) -> Any:
         try:
             return self.store.deserialize_cdr(raw, msgtype)
-        except (TypesysError, KeyError, AssertionError, ValueError, IndexError, struct.error) as err:
+        except (SerdeError, TypesysError, KeyError, AssertionError, ValueError, IndexError, struct.error) as err:
             raise BagError(f"{self.path}: cannot decode message {index} on {topic} as {msgtype} "
                            f"({type(err).__name__}: {err}); was it recorded with another definition?") from err
 

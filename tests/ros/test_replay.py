@@ -1,0 +1,246 @@
+"""homotopy_guidance_replay: the recorded fixture flights offline and through the live node, bad bags.
+
+The fixtures (tests/fixtures/bags/<scenario>/, made by scenarios/make_fixtures.py) are replayed
+with the parameters they were flown with (the scenario YAML is also a ROS params file). Live
+replays run the console script in a child process, which spawns its own DDS-isolated node with
+use_sim_time:=true; the plans of the live node must be those of the offline replay: same count,
+same statuses, turns and stamps, the same arrays within 1e-9.
+"""
+
+import json
+import math
+import os
+import shutil
+import subprocess
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from homotopy_guidance import bags, replay
+from homotopy_guidance.planner import state_reason
+
+REPO = Path(__file__).resolve().parents[2]
+FIXTURES = REPO / "tests" / "fixtures" / "bags"
+SCENARIOS = REPO / "homotopy_guidance" / "homotopy_guidance" / "scenarios"
+NAMES = sorted(p.stem for p in SCENARIOS.glob("*.yaml"))
+TOPICS = ("approach_path", "bank_command", "/diagnostics")
+ARRAYS = ("arc_length", "x", "y", "heading", "curvature", "curvature_rate", "bank_angle")
+
+
+def params(name: str) -> str:
+    return str(SCENARIOS / f"{name}.yaml")
+
+
+def run_cli(*args: str, env: dict | None = None, timeout: float = 240.0) -> subprocess.CompletedProcess:
+    """The console script in a child process."""
+    exe = shutil.which("homotopy_guidance_replay", path=(env or os.environ).get("PATH"))
+    assert exe, "homotopy_guidance_replay not on PATH (make setup; source ros2_ws/activate)"
+    return subprocess.run([exe, *args], env=env, capture_output=True, text=True, timeout=timeout, check=False)
+
+
+def offline(capsys, bag, *extra: str) -> tuple[int, str, str]:
+    """main() in-process; (exit code, stdout, stderr)."""
+    rc = replay.main([str(bag), "--offline", *extra])
+    out = capsys.readouterr()
+    return rc, out.out, out.err
+
+
+def approach_paths(bag: Path) -> list:
+    return [m for _, m in bags.read_topic(bag, "approach_path")]
+
+
+# ------------------------------------------------------------------------------ fixtures
+def test_every_scenario_has_a_small_fixture_bag():
+    assert {"downwind_left", "downwind_right", "straight_in", "tight"} <= set(NAMES)
+    for name in NAMES:
+        bag = FIXTURES / name
+        size = sum(p.stat().st_size for p in bag.iterdir())
+        assert 0 < size < 1_000_000, f"{bag}: {size} bytes"
+        with bags.StateSource(bag) as source:
+            assert source.info.storage == "mcap"
+            assert source.topic.msgtype == bags.AIRCRAFT_STATE and len(source) > 300
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_offline_replay_summary_output_and_report(name, tmp_path, capsys):
+    out, png = tmp_path / "out", tmp_path / "report.png"
+    rc, stdout, _ = offline(capsys, FIXTURES / name, "--params", params(name), "--json", "--out", str(out),
+                            "--report", str(png))
+    assert rc == 0
+    s = json.loads(stdout)
+    assert s["mode"] == "offline" and s["topic"] == "aircraft_state" and s["storage"] == "mcap"
+    samples = bags.read_states(FIXTURES / name)
+    cfg = replay.settings_from(replay.params_from_file(params(name))).guidance
+    assert s["messages"] == len(samples)
+    # the guidance's own rules (e.g. the last sample may be "at the threshold", within 1 m)
+    assert s["rejected"] == sum(bool(state_reason(x, cfg)) for _, x in samples) <= 1
+    assert s["plans"] >= 2 and sum(s["statuses"].values()) == s["plans"] and s["statuses"].get("OK", 0) >= 1
+    assert 0.0 < s["solve_time_median_s"] <= s["solve_time_max_s"] < 1.0
+    assert 0.0 < s["max_abs_bank_rad"] <= 0.5235987755982988 + 1e-12
+    assert math.isclose(s["max_abs_bank_deg"], math.degrees(s["max_abs_bank_rad"]))
+    counts = {t: len(bags.read_topic(out, t)) for t in TOPICS}
+    assert counts == s["output"]["counts"] and counts["approach_path"] == s["plans"]
+    assert counts["bank_command"] == s["commands"] > 0 and counts["/diagnostics"] >= s["plans"]
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and png.stat().st_size > 20_000
+
+
+def test_text_summary_and_progress(capsys):
+    rc, stdout, stderr = offline(capsys, FIXTURES / "straight_in", "--params", params("straight_in"))
+    assert rc == 0
+    for word in ("messages read", "plans", "solve time", "median", "max |bank|"):
+        assert word in stdout
+    lines = stderr.splitlines()
+    assert len(lines) == 4 and lines[-1].startswith("replay: ") and lines[-1].endswith("messages (100%)")
+    rc, _, stderr = offline(capsys, FIXTURES / "straight_in", "--params", params("straight_in"), "--quiet")
+    assert rc == 0 and stderr == ""
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_live_plans_are_the_offline_plans(name, tmp_path, capsys, ros_env):
+    live_out, off_out = tmp_path / "live", tmp_path / "offline"
+    rc, _, _ = offline(capsys, FIXTURES / name, "--params", params(name), "--out", str(off_out))
+    assert rc == 0
+    proc = run_cli(str(FIXTURES / name), "--params", params(name), "--rate", "0", "--json", "--out",
+                   str(live_out), env=ros_env)
+    assert proc.returncode == 0, proc.stderr[-4000:]
+    summary = json.loads(proc.stdout)
+    assert summary["mode"] == "live"
+    live, off = approach_paths(live_out), approach_paths(off_out)
+    assert len(live) == len(off) == summary["plans"]
+    assert replay.plans_equal(live, off, tol=1e-9) == ""
+    for a, b in zip(live, off, strict=True):
+        for field in ARRAYS:
+            np.testing.assert_allclose(getattr(a, field), getattr(b, field), rtol=0, atol=1e-9)
+    counts = {t: len(bags.read_topic(live_out, t)) for t in TOPICS}
+    assert counts["bank_command"] > 0 and counts["/diagnostics"] >= len(live)
+
+
+# ------------------------------------------------------------------------------ other inputs
+def test_sqlite3_bag_is_detected_and_gives_the_same_plans(tmp_path, capsys):
+    src = FIXTURES / "tight"
+    db = tmp_path / "tight_db3"
+    with bags.OutputBag(db, storage="sqlite3") as out:
+        out.add_topic("aircraft_state", bags.AIRCRAFT_STATE)
+        for t_ns, msg in bags.read_topic(src, "aircraft_state"):
+            out.write("aircraft_state", t_ns, msg)
+    for bag, target in ((src, tmp_path / "a"), (db, tmp_path / "b")):
+        rc, stdout, _ = offline(capsys, bag, "--params", params("tight"), "--json", "--out", str(target))
+        assert rc == 0
+        assert json.loads(stdout)["storage"] == ("sqlite3" if bag == db else "mcap")
+    assert replay.plans_equal(approach_paths(tmp_path / "a"), approach_paths(tmp_path / "b")) == ""
+
+
+def test_bare_storage_file_is_read(tmp_path, capsys):
+    mcap = next((FIXTURES / "straight_in").glob("*.mcap"))
+    rc, stdout, _ = offline(capsys, mcap, "--params", params("straight_in"), "--json")
+    assert rc == 0 and json.loads(stdout)["messages"] > 300
+
+
+def odometry_bag(src: Path, dst: Path) -> None:
+    """The fixture's states as nav_msgs/Odometry (pose yaw = heading, twist = airspeed along body x)."""
+    types = bags.typestore().types
+    with bags.OutputBag(dst) as out:
+        out.add_topic("odom", bags.ODOMETRY)
+        for t_ns, m in bags.read_topic(src, "aircraft_state"):
+            q = types["geometry_msgs/msg/Quaternion"](0.0, 0.0, math.sin(m.heading / 2), math.cos(m.heading / 2))
+            pose = types["geometry_msgs/msg/Pose"](m.position, q)
+            cov = np.zeros(36)
+            lin = types["geometry_msgs/msg/Vector3"](m.airspeed, 0.0, 0.0)
+            twist = types["geometry_msgs/msg/Twist"](lin, types["geometry_msgs/msg/Vector3"](0.0, 0.0, 0.0))
+            msg = types[bags.ODOMETRY](m.header, "base_link", types["geometry_msgs/msg/PoseWithCovariance"](pose, cov),
+                                       types["geometry_msgs/msg/TwistWithCovariance"](twist, cov))
+            out.write("odom", t_ns, msg)
+
+
+def test_odometry_bag_replays_like_the_aircraft_states(tmp_path, capsys):
+    odom = tmp_path / "odom"
+    odometry_bag(FIXTURES / "downwind_left", odom)
+    rc, stdout, _ = offline(capsys, odom, "--params", params("downwind_left"), "--json", "--out",
+                            str(tmp_path / "o"))
+    assert rc == 0
+    s = json.loads(stdout)
+    assert s["topic"] == "odom" and s["rejected"] <= 1 and s["statuses"].get("OK", 0) >= 1
+    rc, stdout, _ = offline(capsys, FIXTURES / "downwind_left", "--params", params("downwind_left"), "--json")
+    assert json.loads(stdout)["plans"] == s["plans"]
+
+
+# ------------------------------------------------------------------------------ bad bags
+def expect_error(capsys, bag, words: tuple[str, ...], *extra: str) -> str:
+    rc, stdout, stderr = offline(capsys, bag, *extra)
+    assert rc == 2, (stdout, stderr)
+    assert "homotopy_guidance_replay: error: " in stderr and "Traceback" not in stderr
+    for word in words:
+        assert word in stderr, stderr
+    return stderr
+
+
+def test_missing_bag(tmp_path, capsys):
+    expect_error(capsys, tmp_path / "nope", ("no such bag",))
+
+
+def test_random_file_is_an_unknown_storage(tmp_path, capsys):
+    junk = tmp_path / "flight.mcap"
+    junk.write_bytes(np.random.default_rng(1).bytes(4096))
+    expect_error(capsys, junk, ("unknown storage",))
+    expect_error(capsys, tmp_path, ("unknown storage",))
+    (tmp_path / "empty").mkdir()
+    expect_error(capsys, tmp_path / "empty", ("not a rosbag2 directory",))
+
+
+def test_unknown_storage_plugin_in_metadata(tmp_path, capsys):
+    bag = tmp_path / "bag"
+    shutil.copytree(FIXTURES / "tight", bag)
+    meta = bag / "metadata.yaml"
+    meta.write_text(meta.read_text().replace("storage_identifier: mcap", "storage_identifier: rosbag_v3"))
+    next(bag.glob("*.mcap")).unlink()
+    expect_error(capsys, bag, ("unknown storage", "rosbag_v3"))
+
+
+def test_bag_without_a_usable_topic(tmp_path, capsys):
+    bag = tmp_path / "strings"
+    types = bags.typestore().types
+    with bags.OutputBag(bag) as out:
+        out.add_topic("/chatter", "std_msgs/msg/String")
+        out.write("/chatter", 1, types["std_msgs/msg/String"]("hello"))
+    expect_error(capsys, bag, ("no usable topic", "/chatter [std_msgs/msg/String]"))
+    expect_error(capsys, bag, ("cannot use",), "--topic", "/chatter")
+
+
+def test_truncated_mcap(tmp_path, capsys):
+    bag = tmp_path / "cut"
+    shutil.copytree(FIXTURES / "downwind_right", bag)
+    mcap = next(bag.glob("*.mcap"))
+    mcap.write_bytes(mcap.read_bytes()[: mcap.stat().st_size // 2])
+    expect_error(capsys, bag, ("truncated",))
+
+
+def test_undecodable_message_keeps_what_was_written(tmp_path, capsys):
+    """Garbage in the middle of the state topic: a clear error there, and the output bag opens
+    with the plans, commands and diagnostics of every message before it."""
+    bag, out = tmp_path / "garbled", tmp_path / "out"
+    msgs = bags.read_topic(FIXTURES / "downwind_left", "aircraft_state")
+    with bags.OutputBag(bag) as w:
+        w.add_topic("aircraft_state", bags.AIRCRAFT_STATE)
+        for i, (t_ns, msg) in enumerate(msgs[:600]):
+            data = b"\x00\x01\x00\x00\xff" if i == 400 else bags.typestore().serialize_cdr(msg, bags.AIRCRAFT_STATE)
+            w.write_raw("aircraft_state", t_ns, data)
+    err = expect_error(capsys, bag, ("cannot decode message 401", "aircraft_state", "closed with what was written"),
+                       "--params", params("downwind_left"), "--out", str(out))
+    assert "approach_path" in err
+    counts = {t: len(bags.read_topic(out, t)) for t in TOPICS}
+    assert counts["approach_path"] >= 2 and counts["bank_command"] >= 700 and counts["/diagnostics"] >= 2
+    last = bags.read_topic(out, "bank_command")[-1][0]
+    assert last <= msgs[400][0]
+
+
+def test_output_bag_is_never_overwritten(tmp_path, capsys):
+    out = tmp_path / "out"
+    out.mkdir()
+    expect_error(capsys, FIXTURES / "tight", ("exists already",), "--out", str(out))
+
+
+def test_invalid_params_file(tmp_path, capsys):
+    bad = tmp_path / "p.yaml"
+    bad.write_text("homotopy_guidance:\n  ros__parameters:\n    limits:\n      max_bank: 2.0\n")
+    expect_error(capsys, FIXTURES / "tight", ("invalid parameters", "max_bank"), "--params", str(bad))
