@@ -16,9 +16,9 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from homotopy_guidance.planner import state_reason
 
 from homotopy_guidance import bags, replay
-from homotopy_guidance.planner import state_reason
 
 REPO = Path(__file__).resolve().parents[2]
 FIXTURES = REPO / "tests" / "fixtures" / "bags"
