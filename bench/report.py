@@ -362,7 +362,24 @@ def profile_section(report: Report) -> str:
         f"arithmetic) "
         f"{1e6 * b.python_per_stage:.1f} us.\n\n"
         f"cProfile over repeated solves (profiler overhead inflates Python calls; total own time "
-        f"{ms(report.cprofile_total)} ms per solve under the profiler):\n\n{prof}"
+        f"{ms(report.cprofile_total)} ms per solve under the profiler):\n\n{prof}\n\n{_budget_text(report)}"
+    )
+
+
+def _budget_text(report: Report) -> str:
+    """What the 7x target would need, against what the profile measured."""
+    b = report.breakdown
+    ipopt = _find(report.seed, "fig1", "ipopt").timing.median
+    budget = ipopt / TARGET_RATIO
+    kernel = b.linear_solves * b.kernel
+    return (
+        f"**Budget for the 7x target.** IPOPT's Fig. 1 median in this run is {ms(ipopt)} ms, so 7x needs a whole "
+        f"homotopy solve in {ms(budget)} ms, i.e. {1e6 * budget / b.linear_solves:.1f} us per linear solve "
+        f"including everything. The compiled kernel alone takes {1e6 * b.kernel:.1f} us per solve "
+        f"({ms(kernel)} ms for the fixed {b.linear_solves}), the Python around it {1e6 * b.python_per_stage:.1f} us "
+        f"per stage. Removing all Python overhead would leave {ms(kernel)} ms "
+        f"({ipopt / kernel:.1f}x IPOPT); the target needs the kernel itself about "
+        f"{kernel / budget:.1f}x faster (or fewer solves than the seed's 20 RK4 steps + 2 Newton)."
     )
 
 
