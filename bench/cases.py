@@ -45,10 +45,8 @@ def envelope_cases(count: int = 200, seed: int = ENVELOPE_SEED) -> list[Case]:
     Bearing of the aircraft from the threshold and heading are uniform on [-pi, pi); the
     downrange is :data:`ENVELOPE_DOWNRANGE_RATIO` times the distance.
     """
-    rng = np.random.default_rng(seed)
-    bearing = rng.uniform(-math.pi, math.pi, count)
-    heading = rng.uniform(-math.pi, math.pi, count)
+    draws = np.random.default_rng(seed).uniform(-math.pi, math.pi, (count, 2))  # row i: same for any count
     return [
         Case(f"env-{i:03d}", math.cos(b), math.sin(b), float(h), ENVELOPE_DOWNRANGE_RATIO, "envelope")
-        for i, (b, h) in enumerate(zip(bearing, heading, strict=True))
+        for i, (b, h) in enumerate(draws)
     ]

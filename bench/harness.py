@@ -16,9 +16,11 @@ from verify import Verdict, verify
 
 @dataclass
 class Timing:
-    """Wall-clock times of repeated calls [s]."""
+    """Wall-clock times of repeated calls [s], and the process CPU time of each call."""
 
     samples: list[float] = field(default_factory=list)
+    cpu: list[float] = field(default_factory=list)
+    """CPU time of this process per call: excludes time the shared machine ran other jobs."""
 
     @property
     def median(self) -> float:
@@ -32,6 +34,17 @@ class Timing:
     def spread(self) -> float:
         """p99 / median."""
         return self.p99 / self.median
+
+    @property
+    def cpu_median(self) -> float:
+        return float(np.median(self.cpu)) if self.cpu else math.nan
+
+    @property
+    def cpu_spread(self) -> float:
+        """p99 / median of the CPU times (the solver's own variability)."""
+        if not self.cpu:
+            return math.nan
+        return float(np.percentile(self.cpu, 99) / np.median(self.cpu))
 
     @property
     def n(self) -> int:
@@ -57,13 +70,15 @@ class Run:
 
 
 def time_calls(fn: Callable[[], Answer], repeats: int) -> tuple[Timing, Answer]:
-    """Call ``fn`` ``repeats`` times; perf_counter around each call only (GC left on)."""
+    """Call ``fn`` ``repeats`` times; wall and CPU clocks around each call only (GC left on)."""
     timing = Timing()
     answer = None
     for _ in range(repeats):
-        t0 = time.perf_counter()
+        c0, t0 = time.process_time(), time.perf_counter()
         answer = fn()
-        timing.samples.append(time.perf_counter() - t0)
+        t1, c1 = time.perf_counter(), time.process_time()
+        timing.samples.append(t1 - t0)
+        timing.cpu.append(c1 - c0)
     return timing, answer
 
 

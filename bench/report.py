@@ -62,7 +62,7 @@ def _find(runs: list[Run], case: str, solver: str) -> Run:
 
 
 def _pooled(runs: list[Run]) -> Timing:
-    return Timing([t for r in runs for t in r.timing.samples])
+    return Timing([t for r in runs for t in r.timing.samples], [t for r in runs for t in r.timing.cpu])
 
 
 def _case_medians(runs: list[Run], solver: str) -> np.ndarray:
@@ -86,7 +86,8 @@ def seed_table(runs: list[Run]) -> str:
     """Per case and solver: times, ratio to IPOPT, work, cost, checks."""
     rows = []
     for run in runs:
-        ipopt = _find(runs, run.case.name, "ipopt").timing.median
+        ipopt_t = _find(runs, run.case.name, "ipopt").timing
+        ipopt = ipopt_t.median
         t = run.timing
         rows.append(
             [
@@ -95,8 +96,11 @@ def seed_table(runs: list[Run]) -> str:
                 ms(t.median),
                 ms(t.p99),
                 f"{t.spread:.2f}",
+                f"{t.cpu_spread:.2f}",
+                ms(t.cpu_median),
                 str(t.n),
                 f"{ipopt / t.median:.2f}",
+                f"{ipopt_t.cpu_median / t.cpu_median:.2f}",
                 str(run.answer.iterations),
                 f"{run.answer.cost:.6g}",
                 f"{run.verdict.polished_cost:.6g}",
@@ -113,8 +117,11 @@ def seed_table(runs: list[Run]) -> str:
         "median ms",
         "p99 ms",
         "p99/med",
+        "CPU p99/med",
+        "CPU median ms",
         "n",
         "IPOPT med / med",
+        "same, CPU time",
         "work",
         "cost (own)",
         "cost (N=100 extremal)",
@@ -135,6 +142,7 @@ def envelope_table(runs: list[Run]) -> str:
         mine = _by(runs, solver)
         conv = [r for r in mine if r.answer.converged]
         ok = [r for r in conv if not r.wrong]
+        missed = sum(r.verdict.flown_bc_error > BC_TOL for r in conv)
         best = [r for r in ok if r.gap <= LOCAL_OPT_GAP]
         pooled = _pooled(mine)
         spreads = [r.timing.spread for r in mine if r.timing.n > 1]
@@ -143,12 +151,13 @@ def envelope_table(runs: list[Run]) -> str:
                 solver,
                 str(n_cases),
                 str(len(conv)),
-                str(len(conv) - len(ok)),
+                f"{len(conv) - len(ok)} ({missed} flown BC, {sum(not r.verdict.polished for r in conv)} extremal)",
                 str(len(ok) - len(best)),
                 str(len(best)),
                 ms(pooled.median),
                 ms(pooled.p99),
                 f"{pooled.spread:.2f}",
+                f"{pooled.cpu_spread:.2f}",
                 f"{np.median(spreads):.2f}" if spreads else "n = 1",
                 str(mine[0].timing.n),
                 f"{sum(pooled.samples):.1f}",
@@ -158,12 +167,13 @@ def envelope_table(runs: list[Run]) -> str:
         "solver",
         "cases",
         "claimed converged",
-        "of which WRONG",
+        "of which WRONG (failing check)",
         "other local optimum",
         "best optimum (gap <= 1e-3)",
         "median ms (all solves)",
         "p99 ms",
         "p99/med (pooled)",
+        "CPU p99/med (pooled)",
         "p99/med per case (median)",
         "repeats",
         "total s",
@@ -195,10 +205,13 @@ def scaling_table(rows: list[ScalingRow], ref: Reference) -> str:
                 ms(row.homotopy.median),
                 ms(row.homotopy.p99),
                 f"{1e6 * row.homotopy.median / row.nodes:.1f}",
+                ms(row.homotopy.cpu_median),
+                f"{1e6 * row.homotopy.cpu_median / row.nodes:.1f}",
                 sci(err_h),
                 f"{err_h * row.nodes**2:.3g}",
                 ms(row.ipopt.median),
                 f"{1e6 * row.ipopt.median / row.nodes:.1f}",
+                ms(row.ipopt.cpu_median),
                 str(row.ipopt_iterations),
                 sci(err_i),
                 f"{row.ipopt.median / row.homotopy.median:.2f}",
@@ -210,10 +223,13 @@ def scaling_table(rows: list[ScalingRow], ref: Reference) -> str:
         "homotopy median ms",
         "p99 ms",
         "us / N",
+        "CPU median ms",
+        "CPU us / N",
         "cost rel. err",
         "err * N^2",
         "IPOPT median ms",
         "us / N",
+        "IPOPT CPU median ms",
         "IPOPT iters",
         "IPOPT cost rel. err",
         "IPOPT / homotopy",
@@ -222,10 +238,10 @@ def scaling_table(rows: list[ScalingRow], ref: Reference) -> str:
     return table(header, out)
 
 
-def slope(rows: list[ScalingRow], attr: str) -> float:
-    """Least-squares slope of log(time) against log(N)."""
+def slope(rows: list[ScalingRow], attr: str, cpu: bool = False) -> float:
+    """Least-squares slope of log(median time) against log(N) (wall clock, or CPU time)."""
     n = np.log([r.nodes for r in rows])
-    t = np.log([getattr(r, attr).median for r in rows])
+    t = np.log([getattr(r, attr).cpu_median if cpu else getattr(r, attr).median for r in rows])
     return float(np.polyfit(n, t, 1)[0])
 
 
@@ -242,13 +258,19 @@ def _target_checks(report: Report) -> list[tuple[str, bool]]:
         f"N=100 median <= 10 ms: Fig. 1 {ms(fig1.median)} ms, worst seed case {ms(worst_median)} ms, "
         f"envelope (all solves) {ms(env_h.median)} ms"
     )
+    cpu_ratios = [_find(report.seed, r.case.name, "ipopt").timing.cpu_median / r.timing.cpu_median for r in seed_h]
     ratio_text = (
-        f">= 7x faster than IPOPT (same run): Fig. 1 {ratios[0]:.2f}x, seed cases {min(ratios):.2f}-"
-        f"{max(ratios):.2f}x, envelope pooled medians {env_pooled:.2f}x, per-case median {env_case:.2f}x"
+        f">= 7x faster than IPOPT (same run, wall clock medians): Fig. 1 {ratios[0]:.2f}x, seed cases "
+        f"{min(ratios):.2f}-{max(ratios):.2f}x, envelope pooled medians {env_pooled:.2f}x, per-case median "
+        f"{env_case:.2f}x. By CPU time: Fig. 1 {cpu_ratios[0]:.2f}x, seed cases {min(cpu_ratios):.2f}-"
+        f"{max(cpu_ratios):.2f}x"
     )
+    worst_cpu = max(r.timing.cpu_spread for r in seed_h)
     spread_text = (
-        f"p99 <= 1.5x median: Fig. 1 {fig1.spread:.2f}, worst seed case {worst_spread:.2f}, "
-        f"envelope pooled {env_h.spread:.2f}"
+        f"p99 <= 1.5x median (wall clock): Fig. 1 {fig1.spread:.2f}, worst seed case {worst_spread:.2f}, "
+        f"envelope pooled {env_h.spread:.2f} (different cases pooled). The same calls by CPU time of this process "
+        f"(without the time the shared machine gave to other jobs): Fig. 1 {fig1.cpu_spread:.2f}, worst seed case "
+        f"{worst_cpu:.2f}"
     )
     return [
         (median_text, max(worst_median, env_h.median) <= TARGET_MEDIAN),
@@ -278,6 +300,7 @@ def headline_table(report: Report) -> str:
                 ms(t.p99),
                 ms(min(t.samples)),
                 f"{t.spread:.2f}",
+                f"{t.cpu_spread:.2f}",
                 str(t.n),
                 f"{ipopt / t.median:.2f}",
                 "this machine, this run",
@@ -294,6 +317,7 @@ def headline_table(report: Report) -> str:
                 ms(t.p99),
                 ms(min(t.samples)),
                 f"{t.spread:.2f}",
+                f"{t.cpu_spread:.2f}",
                 str(t.n),
                 "-",
                 "this machine, this run",
@@ -309,10 +333,11 @@ def headline_table(report: Report) -> str:
             "-",
             "-",
             "-",
+            "-",
             "**another machine, from the paper** (3.4 GHz CPU, Windows)",
         ]
     )
-    header = ["solver", "N", "median ms", "p99 ms", "min ms", "p99/med", "n", "IPOPT med / med", "where"]
+    header = ["solver", "N", "median ms", "p99 ms", "min ms", "p99/med", "CPU p99/med", "n", "IPOPT med / med", "where"]
     return table(header, rows)
 
 
@@ -447,13 +472,15 @@ def _bvp_mesh_text(runs: list[Run]) -> str:
 def _scaling_section(report: Report) -> str:
     ref = report.reference
     s_h, s_i = slope(report.scaling, "homotopy"), slope(report.scaling, "ipopt")
+    c_h, c_i = slope(report.scaling, "homotopy", cpu=True), slope(report.scaling, "ipopt", cpu=True)
     return (
         "## Scaling with N (Fig. 1)\n\nReference cost: solve_bvp at tol 1e-10 from the N = 400 homotopy answer, "
         f"J = {ref.bvp_cost:.10g} (mesh {ref.bvp_mesh}); homotopy at N = 1600: J = {ref.homotopy_1600_cost:.10g} "
         f"(rel. {(ref.homotopy_1600_cost - ref.bvp_cost) / ref.bvp_cost:.1e}).\n\n"
         f"{scaling_table(report.scaling, ref)}\n\n"
-        f"Log-log slope of median time vs N: homotopy {s_h:.2f}, IPOPT {s_i:.2f} (1 = linear). "
-        "Cost error x N^2 roughly constant = second order."
+        f"Log-log slope of median time vs N: homotopy {s_h:.2f} (CPU time {c_h:.2f}), IPOPT {s_i:.2f} "
+        f"(CPU time {c_i:.2f}); 1 = linear. IPOPT's flat start is its fixed per-call and per-iteration overhead. "
+        "Cost error x N^2 constant = second order."
     )
 
 
@@ -523,7 +550,9 @@ def plot(report: Report, path: Path) -> None:
     nodes = np.array([r.nodes for r in report.scaling])
     for attr, label in (("homotopy", "homotopy"), ("ipopt", "CasADi + IPOPT")):
         t = np.array([1e3 * getattr(r, attr).median for r in report.scaling])
-        ax1.loglog(nodes, t, "o-", label=f"{label} (slope {slope(report.scaling, attr):.2f})")
+        ax1.loglog(nodes, t, "o-", label=f"{label} wall (slope {slope(report.scaling, attr):.2f})")
+        c = np.array([1e3 * getattr(r, attr).cpu_median for r in report.scaling])
+        ax1.loglog(nodes, c, "s--", alpha=0.6, label=f"{label} CPU (slope {slope(report.scaling, attr, cpu=True):.2f})")
     ax1.loglog(nodes, 1e3 * report.scaling[0].homotopy.median * nodes / nodes[0], "k:", label="linear in N")
     ax1.set_xlabel("intervals N")
     ax1.set_ylabel("median wall time per solve [ms]")
@@ -549,6 +578,11 @@ def _run_json(run: Run) -> dict:
         "gap": run.gap,
         "work": run.answer.iterations,
         "flown_bc_error": run.verdict.flown_bc_error,
+        "polished": run.verdict.polished,
+        "move": run.verdict.move,
+        "max_abs_u": float(np.max(np.abs(run.answer.u))),
+        "detail": run.answer.detail,
+        "cpu_median_s": run.timing.cpu_median,
         "f_at_answer": run.verdict.f_at_answer,
     }
 

@@ -139,13 +139,15 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="few repeats and cases (smoke test)")
     parser.add_argument("--out", type=Path, default=Path("docs/benchmarks.md"), help="markdown report")
-    parser.add_argument("--json", type=Path, default=None, help="also write a JSON summary here")
+    parser.add_argument(
+        "--json", type=Path, default=Path("build/bench/benchmarks.json"), help="JSON of every run (not committed)"
+    )
     args = parser.parse_args(argv)
     command = "python bench/run.py " + " ".join(argv if argv is not None else sys.argv[1:])
     report = run(QUICK if args.quick else FULL, command.strip())
     text = write_outputs(report, args.out)
     print(text)
-    if args.json:
+    if args.json:  # always set (a default), kept for an explicit empty value
         args.json.parent.mkdir(parents=True, exist_ok=True)
         args.json.write_text(json.dumps(to_json(report), indent=1, default=_jsonable))
     return 0

@@ -186,8 +186,11 @@ class RunResult:
         return warm, final, (final - warm) / warm
 
     def is_sustained(self) -> bool:
-        return (self.achieved_rate >= 0.95 * self.rate and self.delivery >= SUSTAINED_DELIVERY
-                and self.missed_fraction <= SUSTAINED_MISSED)
+        return (
+            self.achieved_rate >= 0.95 * self.rate
+            and self.delivery >= SUSTAINED_DELIVERY
+            and self.missed_fraction <= SUSTAINED_MISSED
+        )
 
 
 class Driver:
@@ -259,8 +262,11 @@ class Driver:
             result.command_stamps.append(c.header.stamp.sec + c.header.stamp.nanosec * 1e-9)
             result.statuses[c.status] = result.statuses.get(c.status, 0) + 1
             values = (c.bank_angle, c.bank_rate, c.remaining_downrange)
-            if not (all(math.isfinite(v) for v in values) and abs(c.bank_angle) <= MAX_BANK
-                    and abs(c.bank_rate) <= MAX_ROLL_RATE):
+            if not (
+                all(math.isfinite(v) for v in values)
+                and abs(c.bank_angle) <= MAX_BANK
+                and abs(c.bank_rate) <= MAX_ROLL_RATE
+            ):
                 result.bad_commands += 1
 
 
@@ -289,8 +295,11 @@ def ramp(driver: Driver, flight: Flight, rates=RAMP_RATES, seconds: float = RAMP
     for rate in rates:
         result = driver.run(flight, rate, int(rate * seconds))
         results.append(result)
-        print(f"ramp {rate:7.0f} Hz: achieved {result.achieved_rate:7.0f} Hz, delivery {result.delivery:.3f}, "
-              f"missed {result.missed}/{result.expected_periods}", flush=True)
+        print(
+            f"ramp {rate:7.0f} Hz: achieved {result.achieved_rate:7.0f} Hz, delivery {result.delivery:.3f}, "
+            f"missed {result.missed}/{result.expected_periods}",
+            flush=True,
+        )
         if not result.is_sustained():
             break
     return results
@@ -316,23 +325,33 @@ def summary_lines(ramp_results: list[RunResult], soak: RunResult, command: str) 
     peak = max(kb for _, kb in soak.rss)
     gaps = soak.gaps
     lines = [
-        "# Guidance node soak", "",
+        "# Guidance node soak",
+        "",
         f"Measured {datetime.datetime.now(datetime.timezone.utc):%Y-%m-%d %H:%M} UTC on {platform.machine()}, "
-        f"{os.cpu_count()} cores, Python {platform.python_version()}; node and publisher on the same machine.", "",
+        f"{os.cpu_count()} cores, Python {platform.python_version()}; node and publisher on the same machine.",
+        "",
         f"Command: `{command}` (`make soak`). Node: `homotopy_guidance_node {' '.join(NODE_ARGS[1:])}`.",
-        "Method: see the docstring of `bench/soak.py` (tagged unknown-frame states measure delivery).", "",
-        "## Ramp (highest sustained rate)", "",
+        "Method: see the docstring of `bench/soak.py` (tagged unknown-frame states measure delivery).",
+        "",
+        "## Ramp (highest sustained rate)",
+        "",
         "| target [Hz] | achieved [Hz] | delivered (tagged) | missed command periods | sustained |",
         "|---:|---:|---:|---:|:---:|",
     ]
     for r in ramp_results:
-        lines.append(f"| {r.rate:.0f} | {r.achieved_rate:.0f} | {r.tagged_received}/{r.tagged_sent} "
-                     f"({r.delivery:.3f}) | {r.missed}/{r.expected_periods} | {'yes' if r.is_sustained() else 'no'} |")
+        lines.append(
+            f"| {r.rate:.0f} | {r.achieved_rate:.0f} | {r.tagged_received}/{r.tagged_sent} "
+            f"({r.delivery:.3f}) | {r.missed}/{r.expected_periods} | {'yes' if r.is_sustained() else 'no'} |"
+        )
     lines += [
-        "", f"Sustained: >= 95 % of the target rate reached, >= {SUSTAINED_DELIVERY:.0%} delivered, "
-        f"<= {SUSTAINED_MISSED:.0%} command periods missed.", "",
-        "## Soak", "",
-        "| quantity | value | bound |", "|---|---:|---:|",
+        "",
+        f"Sustained: >= 95 % of the target rate reached, >= {SUSTAINED_DELIVERY:.0%} delivered, "
+        f"<= {SUSTAINED_MISSED:.0%} command periods missed.",
+        "",
+        "## Soak",
+        "",
+        "| quantity | value | bound |",
+        "|---|---:|---:|",
         f"| states sent | {soak.sent} in {soak.duration:.1f} s ({soak.achieved_rate:.0f} Hz, "
         f"target {soak.rate:.0f}) | |",
         f"| delivered (tagged, 1 in {TAG_EVERY}) | {soak.tagged_received}/{soak.tagged_sent} ({soak.delivery:.4f}) | |",
@@ -346,7 +365,9 @@ def summary_lines(ramp_results: list[RunResult], soak: RunResult, command: str) 
         f"| largest command gap | {1e3 * float(np.max(gaps)):.1f} ms (period {1e3 / COMMAND_RATE:.0f} ms) | |",
         f"| non-finite or out-of-limit commands | {soak.bad_commands} | 0 |",
         f"| command statuses | {dict(sorted(soak.statuses.items()))} | |",
-        "", f"Result: **{'PASS' if verdict(soak) else 'FAIL'}**.", "",
+        "",
+        f"Result: **{'PASS' if verdict(soak) else 'FAIL'}**.",
+        "",
     ]
     return lines
 
