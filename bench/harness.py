@@ -82,13 +82,30 @@ def time_calls(fn: Callable[[], Answer], repeats: int) -> tuple[Timing, Answer]:
     return timing, answer
 
 
-def run_case(case: Case, solvers: dict, repeats: dict[str, int]) -> list[Run]:
-    """Each solver on ``case`` in turn (all repeats of one solver, then the next)."""
-    runs = []
-    for name, solver in solvers.items():
-        gc.collect()
-        timing, answer = time_calls(lambda s=solver: s.solve(case), repeats[name])
-        runs.append(Run(case, name, timing, answer, verify(case, answer)))
+BLOCKS = 5
+"""Repeats of a case are split into this many rounds of [solver 1 block, solver 2 block, ...]."""
+
+
+def run_case(case: Case, solvers: dict, repeats: dict[str, int], blocks: int = BLOCKS) -> list[Run]:
+    """Each solver on ``case`` in turn, in ``blocks`` rounds (so slow drifts of the machine's load hit all alike).
+
+    Within a round a solver's calls are back to back; a solver with fewer repeats than
+    rounds runs in the first rounds only.
+    """
+    timings = {name: Timing() for name in solvers}
+    answers: dict[str, Answer] = {}
+    for b in range(blocks):
+        for name, solver in solvers.items():
+            count = repeats[name] * (b + 1) // blocks - repeats[name] * b // blocks
+            if repeats[name] < blocks:
+                count = 1 if b < repeats[name] else 0
+            if count == 0:
+                continue
+            gc.collect()
+            timing, answers[name] = time_calls(lambda s=solver: s.solve(case), count)
+            timings[name].samples += timing.samples
+            timings[name].cpu += timing.cpu
+    runs = [Run(case, name, timings[name], answers[name], verify(case, answers[name])) for name in solvers]
     _set_gaps(runs)
     return runs
 

@@ -21,7 +21,7 @@ from homotopy_core import ApproachProblem, _kernels, linear_solve_count, solve_a
 
 @dataclass
 class Breakdown:
-    """Median seconds of one solve and of its parts (each part timed alone, in a loop)."""
+    """Median CPU seconds of one solve and of its parts (each part timed alone, in a loop)."""
 
     solve: float
     kernel: float
@@ -42,11 +42,11 @@ class Breakdown:
 
 
 def _per_call(fn: Callable[[], object], calls: int) -> float:
-    """Seconds per call of ``fn`` over a block of ``calls`` calls."""
-    t0 = time.perf_counter()
+    """CPU seconds per call of ``fn`` over a block of ``calls`` calls (CPU time: robust to a busy machine)."""
+    t0 = time.process_time()
     for _ in range(calls):
         fn()
-    return (time.perf_counter() - t0) / calls
+    return (time.process_time() - t0) / calls
 
 
 def breakdown(case: Case, nodes: int = 100, rounds: int = 200) -> Breakdown:

@@ -382,7 +382,8 @@ def profile_section(report: Report) -> str:
     ]
     prof = table(["function (cProfile)", "calls per solve", "own us per solve", "cumulative us per solve"], prof_rows)
     return (
-        f"Each part timed alone in a loop (median), no profiler:\n\n{direct}\n\n"
+        "Each part timed alone in a loop, CPU time of this process (median over interleaved rounds), "
+        f"no profiler:\n\n{direct}\n\n"
         f"Per linear solve (one per RK4 stage): kernel {1e6 * b.kernel:.1f} us, Python around it (wrapper, stage "
         f"arithmetic) "
         f"{1e6 * b.python_per_stage:.1f} us.\n\n"
@@ -454,8 +455,42 @@ def _envelope_section(report: Report) -> str:
         f"{envelope_table(report.envelope)}\n\n"
         f"IPOPT / homotopy time: pooled medians {env_pooled:.2f}x, per-case median {env_case:.2f}x, "
         f"worst case {env_worst:.2f}x. Homotopy linear solves: {sorted(linear_solves(report.envelope))}. "
-        f"{_bvp_mesh_text(report.seed + report.envelope)}"
+        f"{_bvp_mesh_text(report.seed + report.envelope)}\n\n{_envelope_insights(report.envelope)}"
     )
+
+
+def _median(values: list[float]) -> float:
+    return float(np.median(values)) if values else math.nan
+
+
+def _envelope_insights(runs: list[Run]) -> str:
+    """Which solver found a verified (best) answer where, and what the WRONG claims look like."""
+    cases = sorted({r.case.name for r in runs})
+    good = {s: {r.case.name for r in _by(runs, s) if r.answer.converged and not r.wrong} for s in SOLVERS}
+    best = {
+        s: {r.case.name for r in _by(runs, s) if r.case.name in good[s] and r.gap <= LOCAL_OPT_GAP} for s in SOLVERS
+    }
+    any_good = set().union(*good.values())
+    lines = [
+        f"- Cases with a verified answer: {len(any_good)} of {len(cases)} by any solver; "
+        + ", ".join(f"{s} {len(good[s])} (the best of the case in {len(best[s])})" for s in SOLVERS)
+        + ".",
+        f"- Verified by IPOPT or solve_bvp but not by the homotopy: {len(any_good - good['homotopy'])}; "
+        f"by the homotopy only: {len(good['homotopy'] - good['ipopt'] - good['solve_bvp'])}.",
+    ]
+    for s in SOLVERS:
+        wrong = [r for r in _by(runs, s) if r.wrong]
+        if wrong:
+            bc = np.median([r.verdict.flown_bc_error for r in wrong])
+            umax = np.median([np.max(np.abs(r.answer.u)) for r in wrong])
+            ok_u = [np.max(np.abs(r.answer.u)) for r in _by(runs, s) if r.answer.converged and not r.wrong]
+            lines.append(
+                f"- {s}'s {len(wrong)} WRONG claims: median flown BC error {bc:.2g}, median max|u| {umax:.3g} "
+                f"(its verified answers: {_median(ok_u):.3g}). Large |u| means many tight turns, which "
+                "N = 100 intervals cannot resolve: a point that satisfies the solver's own discrete conditions "
+                "but whose input, flown, misses the threshold."
+            )
+    return "\n".join(lines)
 
 
 def _bvp_mesh_text(runs: list[Run]) -> str:

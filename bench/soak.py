@@ -50,6 +50,34 @@ MAX_ROLL_RATE = float(PARAMS["limits"]["max_roll_rate"])
 GLIDE_RATIO = float(PARAMS["glide_ratio"])
 NODE_ARGS = ["--ros-args", "--params-file", str(CONFIG), "-p", "downrange.mode:=glide"]
 """The deployed parameters, with the downrange from the height (a state's own glide budget)."""
+
+
+def flat_parameters(tree: dict = PARAMS, prefix: str = "") -> list[str]:
+    """The parameters file as ``-p name:=value`` arguments (a params file does not apply under
+    another namespace: its key is the node's name)."""
+    args = []
+    for key, value in tree.items():
+        if isinstance(value, dict):
+            args += flat_parameters(value, f"{prefix}{key}.")
+        else:
+            text = (
+                str(value).lower()
+                if isinstance(value, bool)
+                else repr(value)
+                if isinstance(value, float)
+                else str(value)
+            )
+            args += ["-p", f"{prefix}{key}:={text}"]
+    return args
+
+
+def node_args(namespace: str = "") -> list[str]:
+    """NODE_ARGS, or in ``namespace`` with the file's values as -p arguments."""
+    if not namespace:
+        return list(NODE_ARGS)
+    return ["--ros-args", "-r", f"__ns:={namespace}", *flat_parameters(), "-p", "downrange.mode:=glide"]
+
+
 AIRSPEED = 60.0
 LEFT_BASE = (0.0, 4000.0, math.pi, 9000.0)
 """Runway frame (x, y, heading, downrange): abeam on the left, downwind; height = downrange / glide ratio."""
@@ -196,15 +224,16 @@ class RunResult:
 class Driver:
     """The test side: publishes states, collects bank_command and the node's rejection counter."""
 
-    def __init__(self, node, executor, pid: int, node_name: str = "/homotopy_guidance") -> None:
+    def __init__(self, node, executor, pid: int, namespace: str = "") -> None:
         from diagnostic_msgs.msg import DiagnosticArray
         from homotopy_guidance_msgs.msg import AircraftState, BankCommand
 
-        self.node, self.executor, self.pid, self.node_name = node, executor, pid, node_name
-        self.publisher = node.create_publisher(AircraftState, "aircraft_state", 10)
+        self.node, self.executor, self.pid = node, executor, pid
+        self.ns, self.node_name = namespace, f"{namespace}/homotopy_guidance"
+        self.publisher = node.create_publisher(AircraftState, f"{namespace}/aircraft_state", 10)
         self.rejections = -1
         self.commands: list = []
-        node.create_subscription(BankCommand, "bank_command", self.commands.append, 100)
+        node.create_subscription(BankCommand, f"{namespace}/bank_command", self.commands.append, 100)
         node.create_subscription(DiagnosticArray, "/diagnostics", self._on_diagnostics, 100)
 
     def _on_diagnostics(self, msg) -> None:
@@ -277,7 +306,7 @@ def first_plan(node, executor, driver: Driver, timeout: float = 60.0):
 
     latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
     paths: list = []
-    node.create_subscription(ApproachPath, "approach_path", paths.append, latched)
+    node.create_subscription(ApproachPath, f"{driver.ns}/approach_path", paths.append, latched)
     deadline, next_pub = time.monotonic() + timeout, 0.0
     while not (paths and paths[-1].status == ApproachPath.STATUS_OK and driver.rejections >= 0):
         if time.monotonic() > deadline:
