@@ -9,7 +9,6 @@ same statuses, turns and stamps, the same arrays within 1e-9.
 
 import json
 import math
-import os
 import shutil
 import subprocess
 from pathlib import Path
@@ -30,13 +29,6 @@ ARRAYS = ("arc_length", "x", "y", "heading", "curvature", "curvature_rate", "ban
 
 def params(name: str) -> str:
     return str(SCENARIOS / f"{name}.yaml")
-
-
-def run_cli(*args: str, env: dict | None = None, timeout: float = 240.0) -> subprocess.CompletedProcess:
-    """The console script in a child process."""
-    exe = shutil.which("homotopy_guidance_replay", path=(env or os.environ).get("PATH"))
-    assert exe, "homotopy_guidance_replay not on PATH (make setup; source ros2_ws/activate)"
-    return subprocess.run([exe, *args], env=env, capture_output=True, text=True, timeout=timeout, check=False)
 
 
 def offline(capsys, bag, *extra: str) -> tuple[int, str, str]:
@@ -96,15 +88,42 @@ def test_text_summary_and_progress(capsys):
     assert rc == 0 and stderr == ""
 
 
+@pytest.fixture(scope="module")
+def live_runs(ros_env, tmp_path_factory):
+    """Every fixture replayed live at once (child processes, each with its own node and DDS domain).
+
+    The lock-step mostly waits for the node (its idle wake-up before a time-triggered replan), so
+    running the four side by side costs little more than the slowest one.
+    """
+    exe = shutil.which("homotopy_guidance_replay", path=ros_env.get("PATH"))
+    assert exe, "homotopy_guidance_replay not on PATH (make setup; source ros2_ws/activate)"
+    root = tmp_path_factory.mktemp("live")
+    runs = {}
+    for name in NAMES:
+        out = root / name
+        log = open(root / f"{name}.log", "w+")  # noqa: SIM115 -- closed below
+        proc = subprocess.Popen([exe, str(FIXTURES / name), "--params", params(name), "--rate", "0", "--json",
+                                 "--quiet", "--out", str(out)], env=ros_env, stdout=subprocess.PIPE, stderr=log,
+                                text=True)
+        runs[name] = (proc, out, log)
+    yield runs
+    for proc, _, log in runs.values():
+        if proc.poll() is None:
+            proc.kill()
+        proc.wait()
+        log.close()
+
+
 @pytest.mark.parametrize("name", NAMES)
-def test_live_plans_are_the_offline_plans(name, tmp_path, capsys, ros_env):
-    live_out, off_out = tmp_path / "live", tmp_path / "offline"
+def test_live_plans_are_the_offline_plans(name, live_runs, tmp_path, capsys):
+    off_out = tmp_path / "offline"
     rc, _, _ = offline(capsys, FIXTURES / name, "--params", params(name), "--out", str(off_out))
     assert rc == 0
-    proc = run_cli(str(FIXTURES / name), "--params", params(name), "--rate", "0", "--json", "--out",
-                   str(live_out), env=ros_env)
-    assert proc.returncode == 0, proc.stderr[-4000:]
-    summary = json.loads(proc.stdout)
+    proc, live_out, log = live_runs[name]
+    stdout, _ = proc.communicate(timeout=300)
+    log.seek(0)
+    assert proc.returncode == 0, log.read()[-4000:]
+    summary = json.loads(stdout)
     assert summary["mode"] == "live"
     live, off = approach_paths(live_out), approach_paths(off_out)
     assert len(live) == len(off) == summary["plans"]
