@@ -30,9 +30,19 @@ $(STAMP): $(SETUP_INPUTS) $(if $(wildcard ros2_ws/install/local_setup.bash),,FOR
 
 # The guidance node (its own process, real DDS) on a scripted engine-out state 4 km abeam
 # the threshold heading downwind: prints the plan and writes build/demo/approach.png.
+# Then a bundled recorded flight (tests/fixtures/bags/downwind_right, seed Fig. 3, made by
+# homotopy_guidance_sim) replayed through the live node on sim time: prints the replay
+# summary, records the node's outputs (build/demo/replay_downwind_right, mcap) and draws
+# build/demo/replay_downwind_right.png (track, plans over the runway, bank command).
+DEMO_FLIGHT := downwind_right
 demo: setup
 	mkdir -p build/demo
 	$(ACTIVATE) && homotopy_guidance_demo --out build/demo
+	rm -rf build/demo/replay_$(DEMO_FLIGHT)
+	$(ACTIVATE) && homotopy_guidance_replay tests/fixtures/bags/$(DEMO_FLIGHT) --rate 0 \
+		--params homotopy_guidance/homotopy_guidance/scenarios/$(DEMO_FLIGHT).yaml \
+		--out build/demo/replay_$(DEMO_FLIGHT) --report build/demo/replay_$(DEMO_FLIGHT).png
+	@echo "report: build/demo/replay_$(DEMO_FLIGHT).png"
 
 # pytest exit 5 = no tests collected: a failure here, CI must not pass having run nothing.
 test: setup
@@ -44,20 +54,13 @@ lint: setup
 	$(ACTIVATE) && ruff check homotopy_core homotopy_guidance tests ros2_ws
 
 # Benchmarks (issue 6): homotopy_core vs CasADi + IPOPT vs scipy solve_bvp, written to
-# docs/benchmarks.md and docs/benchmarks.png. casadi is the `bench` extra of homotopy_core:
-# when the lock pins it, it is installed into .venv from the lock; otherwise (not locked
-# yet) into build/bench-deps, outside .venv, so that the venv still matches its lock.
-BENCH_DEPS := build/bench-deps
-BENCH_CASADI := casadi==3.8.2
+# docs/benchmarks.md and docs/benchmarks.png (tables also printed). casadi is homotopy_core's
+# `bench` extra, which setup installs from the lock; if it is missing anyway (a venv set up
+# before the extra existed), it is installed here at the locked version.
 bench: setup
-	$(ACTIVATE); export PYTHONPATH="$(CURDIR)/$(BENCH_DEPS)$${PYTHONPATH:+:$$PYTHONPATH}"; \
+	$(ACTIVATE); lock=ros2_ws/constraints-py$(PY_VERSION).txt; \
 	if ! python -c 'import casadi' 2>/dev/null; then \
-		lock=ros2_ws/constraints-py$(PY_VERSION).txt; \
-		if grep -qi '^casadi==' "$$lock"; then \
-			pip install -q --disable-pip-version-check -c "$$lock" --no-build-isolation -e './homotopy_core[bench]'; \
-		else \
-			pip install -q --disable-pip-version-check --no-deps --target $(BENCH_DEPS) $(BENCH_CASADI); \
-		fi; \
+		pip install -q --disable-pip-version-check -c "$$lock" casadi; \
 	fi; \
 	python bench/run.py --out docs/benchmarks.md
 
