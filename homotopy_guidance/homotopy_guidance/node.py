@@ -186,6 +186,8 @@ class GuidanceNode(Node):
         self._worker: PlanningWorker | None = None
         self._active = False
         self._entities: dict[str, object] = {}
+        self._command_status: int | None = None
+        """Status of the last bank_command: a change is reported on /diagnostics at once."""
 
     # --- parameters -------------------------------------------------------------------------
 
@@ -346,6 +348,9 @@ class GuidanceNode(Node):
         cmd = self._guidance.command(now.nanoseconds * 1e-9)
         self._entities["bank_command"].publish(
             conversions.bank_command(cmd, now.to_msg(), self._settings.guidance.frame_id))
+        if cmd.status != self._command_status:  # e.g. STALE: not up to a DIAGNOSTICS_PERIOD later
+            self._command_status = cmd.status
+            self._publish_diagnostics()
 
     def _publish_plan(self, attempt: Plan) -> None:
         """Worker thread: publish the outcome of a planning attempt."""
