@@ -733,15 +733,17 @@ def steps_one_fault(probe: Probe, in_force: ApproachPath) -> int:
 
 # --- stale input -------------------------------------------------------------------------
 
-STALE_CYCLES = 5
+STALE_CYCLES = 4
+STALE_TIMEOUTS = (INPUT_TIMEOUT, 0.3)
+"""The deployed input_timeout and a short one (shorter than the 1 s diagnostics period)."""
 
 
-def stale_cycle(probe: Probe) -> tuple[float, float, float]:
+def stale_cycle(probe: Probe, timeout: float) -> tuple[float, float, float]:
     """Drive, stop, wait for STALE (command and diagnostics), resume; (command, diagnostics, recovery) delays."""
     probe.settle(LEFT_BASE)
     n_cmd, n_diag = len(probe.commands), len(probe.diagnostics)
     stopped = time.time()
-    window = 2 * INPUT_TIMEOUT
+    window = 2 * timeout
     cmd = probe.wait(lambda: next((c for c in probe.commands[n_cmd:] if c.status == STALE), None),
                      "a STALE bank_command", timeout=window + 2.0)
     diag = probe.wait(lambda: next((d for d in probe.diagnostics[n_diag:] if d["level"] == DiagnosticStatus.STALE),
@@ -749,23 +751,37 @@ def stale_cycle(probe: Probe) -> tuple[float, float, float]:
     probe.helper.spin_for(0.3)
     stale = [c for c in probe.commands[n_cmd:] if seconds(c.header.stamp) >= seconds(cmd.header.stamp)]
     assert all(c.status == STALE and (c.bank_angle, c.bank_rate) == (0.0, 0.0) for c in stale), stale[:3]
-    assert diag["command status"] == "STALE" and float(diag["input age [s]"]) > INPUT_TIMEOUT
+    assert diag["command status"] == "STALE" and float(diag["input age [s]"]) > timeout
     resumed, n_cmd = time.time(), len(probe.commands)
     ok = probe.drive(lambda t: state_msg(t, LEFT_BASE), lambda: next(
         (c for c in probe.commands[n_cmd:] if c.status == OK), None), "an OK command after the dropout", timeout=5.0)
     return seconds(cmd.header.stamp) - stopped, diag["stamp"] - stopped, seconds(ok.header.stamp) - resumed
 
 
-def test_stale_input_levels_the_wings_and_recovers_every_time(probe):
+def set_parameter(probe: Probe, name: str, value: object) -> None:
+    client = probe.helper.node.create_client(SetParameters, f"{NODE_NAME}/set_parameters")
+    result = probe.helper.call(client, SetParameters.Request(parameters=[parameter(name, value)]),
+                               processes=[probe.process]).results[0]
+    probe.helper.node.destroy_client(client)
+    assert result.successful, result.reason
+
+
+@pytest.mark.parametrize("timeout", STALE_TIMEOUTS, ids=[f"input_timeout={t:g}s" for t in STALE_TIMEOUTS])
+def test_stale_input_levels_the_wings_and_recovers_every_time(probe, timeout):
     """STALE_CYCLES dropouts: each one STALE within 2 x input_timeout on bank_command and /diagnostics."""
     t_start = time.monotonic()
-    delays = np.array([stale_cycle(probe) for _ in range(STALE_CYCLES)])
-    print(f"\nstale: command after {np.max(delays[:, 0]):.3f} s, diagnostics after {np.max(delays[:, 1]):.3f} s "
-          f"(bound {2 * INPUT_TIMEOUT:.1f} s), recovered after {np.max(delays[:, 2]):.3f} s (max of {STALE_CYCLES})")
-    assert np.all(delays[:, 0] > INPUT_TIMEOUT - 0.1) and np.all(delays[:, 0] <= 2 * INPUT_TIMEOUT)
-    assert np.all(delays[:, 1] <= 2 * INPUT_TIMEOUT)
-    assert np.all(delays[:, 2] < 1.0)
-    assert time.monotonic() - t_start < 60.0
+    set_parameter(probe, "input_timeout", timeout)
+    try:
+        delays = np.array([stale_cycle(probe, timeout) for _ in range(STALE_CYCLES)])
+    finally:
+        set_parameter(probe, "input_timeout", INPUT_TIMEOUT)
+    print(f"\nstale (input_timeout {timeout:g} s): command after {np.max(delays[:, 0]):.3f} s, diagnostics after "
+          f"{np.max(delays[:, 1]):.3f} s (bound {2 * timeout:.1f} s), recovered after {np.max(delays[:, 2]):.3f} s "
+          f"(max of {STALE_CYCLES})")
+    assert np.all(delays[:, 0] > timeout - 0.1) and np.all(delays[:, 0] <= 2 * timeout), delays
+    assert np.all(delays[:, 1] <= 2 * timeout), delays
+    assert np.all(delays[:, 2] < 1.0), delays
+    assert time.monotonic() - t_start < 40.0
     assert_outputs_sane(probe)
 
 
@@ -777,8 +793,8 @@ RSS_BOUND_KB = 10 * 1024
 """Bounds after the warm-up. A leak of one thread, fd or DDS entity per cycle would show 100-fold;
 the margins allow what does not grow with the cycles: the executor's pool threads started on
 demand (<= 2 more), descriptors the middleware opens lazily (<= 4), and allocator/heap
-fragmentation and caches of CPython and numba (<= 10 MiB, about 4 %, or 10 %, whichever is
-larger; measured: about +1 MiB over 100 cycles)."""
+fragmentation and caches of CPython and numba (<= 10 MiB, about 4 % of the 250 MiB the node
+holds; measured: about +1 MiB over 100 cycles)."""
 CYCLE_TRANSITIONS = (Transition.TRANSITION_CONFIGURE, Transition.TRANSITION_ACTIVATE,
                      Transition.TRANSITION_DEACTIVATE, Transition.TRANSITION_CLEANUP)
 
@@ -812,7 +828,7 @@ def test_lifecycle_cycles_do_not_leak(spawn_ros, ros_node):
     assert p.lifecycle_state() == "unconfigured"
     assert after.threads - before.threads <= THREADS_BOUND
     assert after.fds - before.fds <= FDS_BOUND
-    assert after.rss_kb - before.rss_kb <= max(RSS_BOUND_KB, 0.1 * before.rss_kb)
+    assert after.rss_kb - before.rss_kb <= RSS_BOUND_KB
     assert elapsed < 90.0
     assert_outputs_sane(p)
 
