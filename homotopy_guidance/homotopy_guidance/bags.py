@@ -2,15 +2,17 @@
 
 Types: the typestore is rosbags' ROS 2 Jazzy store plus the project's own messages, parsed from
 the ``.msg`` files that colcon installed in ``share/homotopy_guidance_msgs/msg`` (found through the
-ament index). Those are the very definitions the rclpy message classes of the live node were
+ament index, not from ``msg_defs/`` in the source tree). Those are the very definitions the rclpy message classes of the live node were
 generated from, so a bag written here carries the type hashes the live graph uses, and the
 installed ``.json`` type descriptions let us check that (``RIHS01`` hash): a stale or edited source
 tree can never silently disagree with the running interfaces, and an installed deployment without
 the repository works the same.
 
-Reading: a bag directory (``metadata.yaml``; storage ``mcap`` or ``sqlite3`` taken from it), a
-bare ``.mcap``/``.db3`` file (detected by its magic bytes, not its name), or a directory whose
-recording was cut before ``metadata.yaml`` was written (its single storage file is read).
+Reading: a bag directory (``metadata.yaml``; the storage, ``mcap`` or ``sqlite3``, detected from
+the storage file's magic bytes, else from the metadata), a bare ``.mcap``/``.db3`` file (detected
+by its magic bytes, not its name), or a directory without ``metadata.yaml`` holding one complete
+storage file. Messages are read as they are consumed (:class:`StateSource`), so an undecodable
+message or a corrupt part of the storage stops a replay there, after everything before it.
 Samples are ``homotopy_guidance_msgs/msg/AircraftState`` or ``nav_msgs/msg/Odometry`` converted to
 :class:`~homotopy_guidance.planner.StateSample` with the node's own conversion rules
 (:mod:`homotopy_guidance.conversions` reads attributes, and rosbags' dataclasses have the

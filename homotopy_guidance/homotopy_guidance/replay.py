@@ -1,39 +1,52 @@
 """Replay recorded aircraft states through the guidance, offline or through the live node over DDS.
 
 ``homotopy_guidance_replay INPUT_BAG [--out OUTPUT_BAG] [--rate R] [--offline] [--no-spawn]
-[--json] [--report FILE.png] [--params FILE.yaml] [--topic NAME]``
+[--json] [--report FILE.png] [--params FILE.yaml] [--topic NAME] [--storage mcap|sqlite3] [--quiet]``
 
 Both modes drive :class:`homotopy_guidance.planner.Guidance` with one and the same sequence of
-calls, so for the same input bag and parameters they make the same plans (tests check this):
+calls (:class:`Schedule`), so for the same input bag and parameters they make the same plans
+(the tests check count, statuses, stamps and arrays within 1e-9):
 
 * The clock takes the bag times ``t_k`` of the messages, in order (``/clock`` in live mode).
-* After the clock has moved to ``t_k`` the planner looks at the latest sample:
-  ``due(t_k)`` -> ``plan`` (the sample before may have become due because the replan period
-  elapsed). Then sample ``k`` is accepted at ``t_k`` and ``due(t_k)`` -> ``plan`` again.
-* Bank commands are computed at the node's command rate on the bag-time grid.
+* When the clock has moved to ``t_k`` the planner looks at the latest sample: ``due(t_k)`` ->
+  ``plan`` (the sample before may have become due because ``replan_period`` elapsed). Then
+  sample ``k`` is accepted at ``t_k`` (``accept``, or ``reject`` for an Odometry the node's
+  conversion refuses) and ``due(t_k)`` -> ``plan`` again.
+* Bank commands: offline at the node's ``command_rate`` on the bag-time grid; live, whatever the
+  node's command timer publishes on sim time.
 
-Offline (``--offline``) these calls are made directly, without DDS. Live, the replay publishes
-``/clock`` and the states to ``homotopy_guidance_node`` (spawned with ``use_sim_time:=true``, or
-already running with ``--no-spawn``) in lock-step, so the node's planning thread (woken by every
-accepted sample and every idle period, planning only the latest due sample) sees exactly that
-sequence:
+Offline (``--offline``) these calls are made directly, no DDS. Live, the replay publishes
+``/clock`` and the recorded messages (their CDR bytes, unchanged) to ``homotopy_guidance_node``
+(spawned with ``use_sim_time:=true`` in a DDS domain of its own, or a running one with
+``--no-spawn``). The node plans on a worker thread that is woken by every accepted sample and by
+an idle timeout (0.5 s real time) and plans only the latest due sample. A mirror ``Guidance`` in
+the replay runs the schedule one step ahead, and the replay paces the node so that its worker can
+only see the (clock, latest sample) pairs the mirror saw:
 
-1. publish ``/clock`` = ``t_k`` until a ``bank_command`` stamped ``t_k`` shows the node's clock
-   is there (the command timer fires on the jump; ``/clock`` is best effort, so it is re-sent);
-2. a mirror ``Guidance`` in the replay predicts whether the sample before is now due; if so, wait
-   for the node's ``approach_path`` of it (the node's worker finds it on its idle wake-up);
-3. publish sample ``k``; if the mirror predicts a plan from it, wait for its ``approach_path``
-   before going on. A sample the mirror does not plan from needs no wait: whenever the node's
-   worker looks at it, clock and latest sample are those of the mirror, and the next clock step
-   is covered by step 2.
+1. If the mirror says the latest sample becomes due by time alone at ``t_k``, first give the node
+   ``SETTLE`` real seconds to take the samples still in flight (the node's sensor-data
+   subscription gives no acknowledgement; this is the one timing assumption).
+2. Publish ``/clock`` = ``t_k`` (re-sent: the node's clock subscription is best effort) until a
+   ``bank_command`` stamped ``t_k`` shows the node's clock is there, whenever a command tick falls
+   in the step (the timer fires on the jump).
+3. If the mirror plans from the sample before at ``t_k``, wait for the node's ``approach_path`` of
+   it (its worker finds it on the idle wake-up: this is what makes a time-triggered replan cost
+   up to 0.5 s of real time).
+4. Publish sample ``k``; if the mirror plans from it, wait for that ``approach_path``. A sample
+   the mirror does not plan from needs no wait: ``due`` only becomes true with more time, and the
+   next clock step is covered by 1-3.
 
-So the node's planner never sees a (clock, latest sample) pair the mirror did not see, and a plan
-is never skipped or made from another sample because a solve was slow. ``--rate R`` caps the pace
-at R x real time (0: as fast as the lock-step allows). Every ``approach_path``, ``bank_command``
-and ``/diagnostics`` message the node publishes is recorded into OUTPUT_BAG (mcap, bag time =
-sim time). Offline, the same three topics are written from the same conversions the node uses.
+So no plan is skipped or made from another sample because a solve was slow; a divergence is not
+hidden either: the replay stops with exit code 1 when the node does not publish the plan the
+mirror made. Limitation: a gap in the input longer than ``input_timeout`` (staleness decided on
+the node's receive time) is not covered by the lock-step. ``--rate R`` caps the pace at R x
+real time (0: as fast as the lock-step allows). Every ``approach_path``, ``bank_command`` and
+``/diagnostics`` message the node publishes is recorded into OUTPUT_BAG (bag time = sim time);
+offline, the same three topics are written with the node's own conversions.
 
-Exit codes: 0 done, 2 bad input (bag, parameters), 1 the live node failed.
+Errors: missing/unknown/truncated bags, undecodable messages and bad parameters print one line
+and exit with code 2; the output bag is closed properly in every case, keeping what was written.
+Exit code 1: the live node failed or diverged.
 """
 
 from __future__ import annotations
@@ -306,6 +319,7 @@ class Progress:
 
 # ------------------------------------------------------------------------------ CLI
 def parse_args(args: list[str] | None) -> argparse.Namespace:
+    """The command line of ``homotopy_guidance_replay``."""
     p = argparse.ArgumentParser(prog="homotopy_guidance_replay", description=__doc__.split("\n\n")[0])
     p.add_argument("input", help="rosbag2 directory or .mcap/.db3 file with AircraftState or Odometry")
     p.add_argument("--out", help="output bag (mcap) of approach_path, bank_command, /diagnostics")
@@ -506,6 +520,7 @@ class LiveLink:
             self.rec.plans.append(plan_of_message(msg))
 
     def publish_clock(self, t_ns: int) -> None:
+        """/clock = t_ns (and the bag time of what is recorded from now on)."""
         from rosgraph_msgs.msg import Clock
 
         self.clock_ns = t_ns
@@ -525,6 +540,7 @@ class LiveLink:
         return True
 
     def close(self) -> None:
+        """Destroy the replay's node."""
         self.executor.shutdown()
         self.node.destroy_node()
 

@@ -136,6 +136,7 @@ class Scenario:
     path: Path | None = None
 
     def model(self) -> AircraftModel:
+        """The point mass: glides (at the guidance's glide ratio) when the guidance plans a glide."""
         glide = self.guidance.get("downrange.mode", "fixed") == "glide"
         return AircraftModel(airspeed=float(self.initial["airspeed"]),
                              bank_lag=float(self.aircraft.get("bank_lag", 0.5)),
@@ -143,6 +144,7 @@ class Scenario:
                              glide_ratio=float(self.guidance.get("glide_ratio", 12.0)) if glide else 0.0)
 
     def start(self) -> FlightState:
+        """The initial state at t = 0."""
         i = self.initial
         return FlightState(0.0, float(i["x"]), float(i["y"]), float(i["altitude"]), float(i["heading"]),
                            float(i.get("bank", 0.0)))
@@ -300,6 +302,7 @@ class SimLink:
                 return
 
     def close(self) -> None:
+        """Destroy the simulator's node."""
         self.executor.shutdown()
         self.node.destroy_node()
 
@@ -447,6 +450,7 @@ def record(flight: Flight, path: str | Path) -> None:
 
 # ------------------------------------------------------------------------------ CLI
 def parse_args(args: list[str] | None) -> argparse.Namespace:
+    """The command line of ``homotopy_guidance_sim``."""
     p = argparse.ArgumentParser(prog="homotopy_guidance_sim", description=__doc__.split("\n\n")[0])
     p.add_argument("--scenario", help=f"bundled scenario ({', '.join(scenario_names())}) or a YAML path")
     for name, unit in (("x", "m east"), ("y", "m north"), ("heading", "rad ENU"), ("airspeed", "m/s"),
