@@ -7,7 +7,7 @@
 SHELL := /bin/bash
 .SHELLFLAGS := -euo pipefail -c
 .DEFAULT_GOAL := demo
-.PHONY: setup demo test lint clean bench FORCE
+.PHONY: setup demo test lint clean bench soak FORCE
 
 PYTHON ?= python3
 ACTIVATE := source ros2_ws/activate
@@ -63,6 +63,12 @@ bench: setup
 		pip install -q --disable-pip-version-check -c "$$lock" casadi; \
 	fi; \
 	python bench/run.py --out docs/benchmarks.md
+
+# Soak (issue 7): 100,000 aircraft_state messages at the highest rate the node sustains (a ramp
+# finds it), RSS and missed bank_command periods; writes docs/soak.md. Several minutes.
+soak: setup
+	mkdir -p build
+	$(ACTIVATE) && python bench/soak.py --out docs/soak.md
 
 clean:
 	rm -rf .venv ros2_ws/build ros2_ws/install ros2_ws/log build .pytest_cache .ruff_cache .hypothesis

@@ -433,7 +433,11 @@ def main(argv: list[str] | None = None) -> int:
             raise RuntimeError(f"the node exited with {process.returncode}")
     finally:
         process.send_signal(2)
-        process.wait(10)
+        try:
+            process.wait(10)
+        except subprocess.TimeoutExpired:
+            process.kill()
+            process.wait()
         executor.shutdown()
         node.destroy_node()
         rclpy.shutdown()
