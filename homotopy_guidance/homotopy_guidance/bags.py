@@ -3,10 +3,10 @@
 Types: the typestore is rosbags' ROS 2 Jazzy store plus the project's own messages, parsed from
 the ``.msg`` files that colcon installed in ``share/homotopy_guidance_msgs/msg`` (found through the
 ament index, not from ``msg_defs/`` in the source tree). Those are the very definitions the rclpy
-message classes of the live node were generated from, so a bag written here carries the type hashes the live graph uses, and the
-installed ``.json`` type descriptions let us check that (``RIHS01`` hash): a stale or edited source
-tree can never silently disagree with the running interfaces, and an installed deployment without
-the repository works the same.
+message classes of the live node were generated from, so a bag written here carries the type
+hashes the live graph uses, and the installed ``.json`` type descriptions let us check that
+(``RIHS01`` hash): a stale or edited source tree can never silently disagree with the running
+interfaces, and an installed deployment without the repository works the same.
 
 Reading: a bag directory (``metadata.yaml``; the storage, ``mcap`` or ``sqlite3``, detected from
 the storage file's magic bytes, else from the metadata), a bare ``.mcap``/``.db3`` file (detected
