@@ -245,6 +245,22 @@ def slope(rows: list[ScalingRow], attr: str, cpu: bool = False) -> float:
     return float(np.polyfit(n, t, 1)[0])
 
 
+def linear_fit(rows: list[ScalingRow], attr: str) -> tuple[float, float, float]:
+    """Least-squares ``t = a + b N`` on the CPU medians: (a [s], b [s per interval], max relative residual)."""
+    n = np.array([r.nodes for r in rows], dtype=float)
+    t = np.array([getattr(r, attr).cpu_median for r in rows])
+    b, a = np.polyfit(n, t, 1)
+    return float(a), float(b), float(np.max(np.abs(a + b * n - t) / t))
+
+
+def _fit_text(rows: list[ScalingRow]) -> str:
+    parts = []
+    for attr, label in (("homotopy", "homotopy"), ("ipopt", "IPOPT")):
+        a, b, res = linear_fit(rows, attr)
+        parts.append(f"{label} t = {ms(a)} ms + {1e6 * b:.1f} us x N (largest misfit {100 * res:.0f} %)")
+    return "Straight-line fit of the CPU medians: " + "; ".join(parts) + "."
+
+
 def _target_checks(report: Report) -> list[tuple[str, bool]]:
     """(text with the measured numbers, met) for the three speed targets of issue 3."""
     fig1 = _find(report.seed, "fig1", "homotopy").timing
@@ -395,11 +411,12 @@ def profile_section(report: Report) -> str:
 def _budget_text(report: Report) -> str:
     """What the 7x target would need, against what the profile measured."""
     b = report.breakdown
-    ipopt = _find(report.seed, "fig1", "ipopt").timing.median
+    ipopt = _find(report.seed, "fig1", "ipopt").timing.cpu_median
     budget = ipopt / TARGET_RATIO
     kernel = b.linear_solves * b.kernel
     return (
-        f"**Budget for the 7x target.** IPOPT's Fig. 1 median in this run is {ms(ipopt)} ms, so 7x needs a whole "
+        f"**Budget for the 7x target** (CPU times, as the breakdown). IPOPT's Fig. 1 median in this run is "
+        f"{ms(ipopt)} ms, so 7x needs a whole "
         f"homotopy solve in {ms(budget)} ms, i.e. {1e6 * budget / b.linear_solves:.1f} us per linear solve "
         f"including everything. The compiled kernel alone takes {1e6 * b.kernel:.1f} us per solve "
         f"({ms(kernel)} ms for the fixed {b.linear_solves}), the Python around it {1e6 * b.python_per_stage:.1f} us "
@@ -420,8 +437,8 @@ CHECKS = f"""\
 2. *Discrete extremal*: the answer's states sampled at the N = 100 nodes, costates by the seed's
    least squares (Eq. 17), then "f at answer" = max |f| of the homotopy's discretised necessary
    conditions there, and up to 10 Newton steps on f. The answer passes if Newton converges
-   (|f| <= 1e-10); "polish move" is how far (psi, x, y) moved (> {MOVE_TOL:g} means the
-   under-resolved answer lies only near a discrete extremal). For IPOPT (a direct, different
+   (|f| <= 1e-10); "polish move" is how far (psi, x, y) moved (reported, not a failure: above
+   {MOVE_TOL:g} the answer is not resolved by N = 100 intervals). For IPOPT (a direct, different
    discretisation) and solve_bvp (continuous) these are the other method's conditions; for the
    homotopy it re-checks its own criterion, and check 1 is its independent one.
 
@@ -478,19 +495,25 @@ def _envelope_insights(runs: list[Run]) -> str:
         f"- Verified by IPOPT or solve_bvp but not by the homotopy: {len(any_good - good['homotopy'])}; "
         f"by the homotopy only: {len(good['homotopy'] - good['ipopt'] - good['solve_bvp'])}.",
     ]
-    for s in SOLVERS:
-        wrong = [r for r in _by(runs, s) if r.wrong]
-        if wrong:
-            bc = np.median([r.verdict.flown_bc_error for r in wrong])
-            umax = np.median([np.max(np.abs(r.answer.u)) for r in wrong])
-            ok_u = [np.max(np.abs(r.answer.u)) for r in _by(runs, s) if r.answer.converged and not r.wrong]
-            lines.append(
-                f"- {s}'s {len(wrong)} WRONG claims: median flown BC error {bc:.2g}, median max|u| {umax:.3g} "
-                f"(its verified answers: {_median(ok_u):.3g}). Large |u| means many tight turns, which "
-                "N = 100 intervals cannot resolve: a point that satisfies the solver's own discrete conditions "
-                "but whose input, flown, misses the threshold."
-            )
+    lines += [_wrong_text(s, _by(runs, s)) for s in SOLVERS if any(r.wrong for r in _by(runs, s))]
     return "\n".join(lines)
+
+
+def _wrong_text(solver: str, runs: list[Run]) -> str:
+    """What the WRONG claims of one solver look like."""
+    wrong = [r for r in runs if r.wrong]
+    flown = [r for r in wrong if r.verdict.flown_bc_error > BC_TOL]
+    umax = _median([float(np.max(np.abs(r.answer.u))) for r in flown])
+    ok_u = _median([float(np.max(np.abs(r.answer.u))) for r in runs if r.answer.converged and not r.wrong])
+    text = f"- {solver}'s {len(wrong)} WRONG claims: {len(flown)} fail the flight check"
+    if flown:
+        bc = _median([r.verdict.flown_bc_error for r in flown])
+        text += (
+            f" (median flown BC error {bc:.2g}, median max|u| {umax:.3g} against {ok_u:.3g} for its verified "
+            "answers: many tight turns that N = 100 intervals cannot resolve, so the point satisfies the solver's "
+            "own discrete conditions but its input, flown, misses the threshold)"
+        )
+    return text + f"; {len(wrong) - len(flown)} have no N = 100 extremal near them."
 
 
 def _bvp_mesh_text(runs: list[Run]) -> str:
@@ -514,7 +537,7 @@ def _scaling_section(report: Report) -> str:
         f"(rel. {(ref.homotopy_1600_cost - ref.bvp_cost) / ref.bvp_cost:.1e}).\n\n"
         f"{scaling_table(report.scaling, ref)}\n\n"
         f"Log-log slope of median time vs N: homotopy {s_h:.2f} (CPU time {c_h:.2f}), IPOPT {s_i:.2f} "
-        f"(CPU time {c_i:.2f}); 1 = linear. IPOPT's flat start is its fixed per-call and per-iteration overhead. "
+        f"(CPU time {c_i:.2f}); 1 = linear, below 1 = a fixed part per solve. {_fit_text(report.scaling)} "
         "Cost error x N^2 constant = second order."
     )
 

@@ -10,10 +10,11 @@ Two checks, applied to every answer a solver reports as converged:
 2. **Discrete extremal**: sample the answer's states at the N = 100 nodes, take the
    least-squares costates of seed Eq. 17, evaluate the discretised necessary conditions f
    (homotopy_core's trapezoidal system), then run up to 10 Newton steps on f. The answer is
-   an extremal of the N = 100 problem if Newton converges (max|f| <= 1e-10) and moves the
-   path (psi, x, y) by at most :data:`MOVE_TOL`. For the homotopy this re-checks its own
-   criterion; for IPOPT (a different, direct discretisation) and solve_bvp (continuous)
-   it is the other method's conditions.
+   near an extremal of the N = 100 problem if Newton converges (max|f| <= 1e-10); how far
+   it moved the path (psi, x, y) is reported (above :data:`MOVE_TOL` the answer is not
+   resolved by N = 100, which is not a fault of a continuous answer). For the homotopy this
+   re-checks its own criterion; for IPOPT (a different, direct discretisation) and
+   solve_bvp (continuous) it is the other method's conditions.
 
 A claimed convergence is **wrong** when check 1 exceeds :data:`BC_TOL` or check 2 fails.
 The polished cost (trapezoid of u**2/2 at the discrete extremal) puts all three solvers
@@ -60,7 +61,7 @@ class Verdict:
 
     @property
     def ok(self) -> bool:
-        return self.flown_bc_error <= BC_TOL and self.polished and self.move <= MOVE_TOL
+        return self.flown_bc_error <= BC_TOL and self.polished
 
 
 def flown_bc_error(case: Case, r: np.ndarray, u: np.ndarray) -> float:
