@@ -9,6 +9,7 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 from cases import Case
 from homotopy_core.approach import straight_line_guess
@@ -80,6 +81,67 @@ def breakdown(case: Case, nodes: int = 100, rounds: int = 200) -> Breakdown:
             samples[name].append(_per_call(fn, blocks[name]))
     med = {name: float(np.median(v)) for name, v in samples.items()}
     return Breakdown(med["solve"], med["kernel"], med["wrapper"], med["residual"], med["costate"], count)
+
+
+@numba.njit(nogil=True)
+def _noop(a, b, c, d, e, f, g, h, i) -> int:  # noqa: ANN001 (same argument types as structured_solve)
+    return 0
+
+
+def kernel_parts(case: Case, nodes: int = 100, calls: int = 2000, rounds: int = 5) -> dict[str, float]:
+    """CPU seconds per call of the pieces of ``_kernels.structured_solve`` (each called alone).
+
+    The in-place LU and triangular solves are re-run on fresh copies of their inputs; the
+    copy time is measured and subtracted. "dispatch" is a do-nothing compiled function with
+    the same arguments (the cost of calling into numba from Python), subtracted from each
+    piece called on its own; "rest" is what the whole kernel takes beyond the pieces.
+    """
+    problem = ApproachProblem(case.x0, case.y0, case.psi0, case.rf, nodes)
+    z = estimate_costates(straight_line_guess(problem), problem)
+    b = -residual(z, problem)
+    zn, lam = split(z, nodes)
+    psi = np.ascontiguousarray(zn[:, PSI])
+    sin, cos, h, m = np.sin(psi), np.cos(psi), case.rf / nodes, 4 * (nodes + 1)
+    ab, rhs, piv, out = np.empty((m, _kernels.LDAB)), np.empty((m, 3)), np.empty(m, dtype=np.int64), np.empty_like(z)
+    _kernels._fill(sin, cos, lam[0], lam[1], b, h, ab, rhs)
+    ab0, rhs0 = ab.copy(), rhs.copy()
+    _kernels.band_lu(ab, _kernels.BAND, _kernels.BAND, piv)
+    factors = ab.copy()
+
+    def lu() -> None:
+        ab[:] = ab0
+        _kernels.band_lu(ab, _kernels.BAND, _kernels.BAND, piv)
+
+    def triangular() -> None:
+        rhs[:] = rhs0
+        _kernels.band_lu_solve(factors, _kernels.BAND, _kernels.BAND, piv, rhs)
+
+    def copies() -> None:
+        ab[:] = ab0
+        rhs[:] = rhs0
+
+    parts: dict[str, Callable[[], object]] = {
+        "whole kernel": lambda: _kernels.structured_solve(psi, lam[0], lam[1], b, h, ab, rhs, piv, out),
+        "dispatch": lambda: _noop(psi, lam[0], lam[1], b, h, ab, rhs, piv, out),
+        "fill (band and 3 right-hand sides)": lambda: _kernels._fill(sin, cos, lam[0], lam[1], b, h, ab, rhs),
+        "banded LU with pivoting": lu,
+        "triangular solves, 3 right-hand sides": triangular,
+        "copies": copies,
+    }
+    _noop(psi, lam[0], lam[1], b, h, ab, rhs, piv, out)  # compile
+    med = {k: float(np.median([_per_call(fn, calls) for _ in range(rounds)])) for k, fn in parts.items()}
+    copy = med.pop("copies")
+    med["banded LU with pivoting"] -= copy * ab.size / (ab.size + rhs.size)
+    med["triangular solves, 3 right-hand sides"] -= copy * rhs.size / (ab.size + rhs.size)
+    for part in (
+        "fill (band and 3 right-hand sides)",
+        "banded LU with pivoting",
+        "triangular solves, 3 right-hand sides",
+    ):
+        med[part] -= med["dispatch"]  # each was called from Python on its own
+    named = sum(v for k, v in med.items() if k != "whole kernel")
+    med["rest (sin/cos, Schur complement, assembly of dz)"] = med["whole kernel"] - named
+    return med
 
 
 def cprofile_top(case: Case, solves: int = 200, top: int = 12) -> tuple[list[tuple[str, int, float, float]], float]:

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -35,6 +35,8 @@ class Report:
     cprofile: list[tuple[str, int, float, float]]
     cprofile_total: float
     node_latency: str = ""
+    kernel_parts: dict[str, float] = field(default_factory=dict)
+    """CPU seconds per call of the pieces of the compiled kernel (profiling.kernel_parts)."""
 
 
 def ms(seconds: float) -> str:
@@ -404,7 +406,22 @@ def profile_section(report: Report) -> str:
         f"arithmetic) "
         f"{1e6 * b.python_per_stage:.1f} us.\n\n"
         f"cProfile over repeated solves (profiler overhead inflates Python calls; total own time "
-        f"{ms(report.cprofile_total)} ms per solve under the profiler):\n\n{prof}\n\n{_budget_text(report)}"
+        f"{ms(report.cprofile_total)} ms per solve under the profiler):\n\n{prof}\n\n{_kernel_text(report)}"
+        f"\n\n{_budget_text(report)}"
+    )
+
+
+def _kernel_text(report: Report) -> str:
+    """Inside the compiled kernel: its pieces called one by one."""
+    parts = report.kernel_parts
+    if not parts:
+        return ""
+    whole = parts["whole kernel"]
+    rows = [[k, f"{1e6 * v:.2f}", f"{100 * v / whole:.0f} %"] for k, v in parts.items()]
+    return (
+        "Inside `_kernels.structured_solve` (N = 100: 404 unknowns, bandwidth 3 + 3, 3 right-hand sides), each "
+        "piece called alone from Python, CPU time per call:\n\n"
+        + table(["piece", "us per call", "share of the kernel"], rows)
     )
 
 

@@ -23,7 +23,7 @@ import numpy as np
 from cases import envelope_cases, seed_cases
 from harness import run_cases
 from machine import load_text, machine_info
-from profiling import breakdown, cprofile_top
+from profiling import breakdown, cprofile_top, kernel_parts
 from report import NODE_MISSING, Report, node_section, to_json, write_outputs
 from scaling import reference, run_scaling
 from solvers import Bvp, Homotopy, Ipopt
@@ -127,11 +127,12 @@ def run(config: Config, command: str) -> Report:
     print("profile ...", flush=True)
     prof = breakdown(fig1, rounds=config.profile_solves)
     top, total = cprofile_top(fig1, solves=config.profile_solves)
+    kernel = kernel_parts(fig1, calls=20 * config.profile_solves)
     node = node_latency(config.node_seconds) if config.node_seconds else "Not run (--quick)."
     machine = machine_info()
     machine["load average (1, 5, 15 min) at start"] = load_start
     machine["load average at end"] = load_text()
-    return Report(command, machine, warm, seed, env, scal, ref, prof, top, total, node)
+    return Report(command, machine, warm, seed, env, scal, ref, prof, top, total, node, kernel)
 
 
 def main(argv: list[str] | None = None) -> int:
