@@ -142,7 +142,8 @@ def node_params_file(values: Mapping[str, Any], path: str | Path) -> Path:
             typed[p.name] = float(v) if isinstance(p.default, float) else int(v) if isinstance(p.default, int) \
                 and not isinstance(p.default, bool) else v
     path = Path(path)
-    path.write_text(yaml.safe_dump({"homotopy_guidance": {"ros__parameters": typed}}, sort_keys=True))
+    # "/**": whatever namespace the node is started in (node_remaps)
+    path.write_text(yaml.safe_dump({"/**": {"ros__parameters": typed}}, sort_keys=True))
     return path
 
 
@@ -333,6 +334,8 @@ def parse_args(args: list[str] | None) -> argparse.Namespace:
     p.add_argument("--storage", default="mcap", choices=("mcap", "sqlite3"), help="output storage")
     p.add_argument("--timeout", type=float, default=30.0, help="live: seconds to wait for the node")
     p.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
+    p.add_argument("--namespace", default="", help="live: the node's namespace; its /clock and /diagnostics "
+                   "remapped into it (default: none with --no-spawn, a unique one when spawning)")
     return p.parse_args(args)
 
 
@@ -428,7 +431,31 @@ def isolate_dds(env: dict[str, str] | None = None) -> dict[str, str]:
     return dict(target)
 
 
-def spawn_node(params_file: str | None, log_path: Path | None = None) -> Any:
+def unique_namespace(prefix: str) -> str:
+    """A ROS namespace no other process uses (the second layer of isolation, after the domain)."""
+    import uuid
+
+    return f"/{prefix}_{uuid.uuid4().hex[:10]}"
+
+
+def node_remaps(namespace: str) -> list[str]:
+    """--ros-args that put every topic of the node, /clock and /diagnostics included, under ``namespace``.
+
+    A private DDS domain alone is not enough on a shared machine: ids are picked from small
+    ranges, and a stray node in the same domain would answer our states and read our /clock.
+    """
+    if not namespace:
+        return []
+    return ["-r", f"__ns:={namespace}", "-r", f"/clock:={namespace}/clock", "-r",
+            f"/diagnostics:={namespace}/diagnostics"]
+
+
+def absolute(namespace: str, topic: str) -> str:
+    """``/clock`` or ``/diagnostics`` as remapped by :func:`node_remaps`."""
+    return f"{namespace}{topic}" if namespace else topic
+
+
+def spawn_node(params_file: str | None, namespace: str = "", log_path: Path | None = None) -> Any:  # noqa: ANN401
     """Start ``homotopy_guidance_node`` with ``use_sim_time:=true`` (output to ``log_path`` or a temp file)."""
     import os
     import shutil
@@ -438,7 +465,7 @@ def spawn_node(params_file: str | None, log_path: Path | None = None) -> Any:
     exe = shutil.which("homotopy_guidance_node")
     if exe is None:
         raise LiveError("homotopy_guidance_node is not on PATH (make setup; source ros2_ws/activate)")
-    argv = [exe, "--ros-args", "-p", "use_sim_time:=true"]
+    argv = [exe, "--ros-args", "-p", "use_sim_time:=true", *node_remaps(namespace)]
     if params_file:
         argv += ["--params-file", str(params_file)]
     log = open(log_path, "wb") if log_path else tempfile.TemporaryFile()  # noqa: SIM115 -- closed by stop_node
@@ -472,7 +499,8 @@ def stop_node(proc: Any) -> str:
 class LiveLink:
     """The replay's rclpy node: publishes /clock and states, records the node's outputs."""
 
-    def __init__(self, context: Any, state_type: str, out: OutputBag | None, rec: Record) -> None:
+    def __init__(self, context: Any, state_type: str, out: OutputBag | None, rec: Record,  # noqa: ANN401
+                 namespace: str = "") -> None:
         from diagnostic_msgs.msg import DiagnosticArray
         from homotopy_guidance_msgs.msg import AircraftState, ApproachPath, BankCommand
         from nav_msgs.msg import Odometry
@@ -481,7 +509,7 @@ class LiveLink:
         from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
         from rosgraph_msgs.msg import Clock
 
-        self.node = Node("homotopy_guidance_replay", context=context)
+        self.node = Node("homotopy_guidance_replay", namespace=namespace or "/", context=context)
         self.executor = SingleThreadedExecutor(context=context)
         self.executor.add_node(self.node)
         self.out, self.rec, self.clock_ns = out, rec, 0
@@ -490,7 +518,7 @@ class LiveLink:
         reliable = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
         latched = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE,
                              durability=DurabilityPolicy.TRANSIENT_LOCAL)
-        self.clock_pub = self.node.create_publisher(Clock, "/clock", 10)
+        self.clock_pub = self.node.create_publisher(Clock, absolute(namespace, "/clock"), 10)
         is_state = state_type.endswith("AircraftState")
         self.state_pub = self.node.create_publisher(AircraftState if is_state else Odometry,
                                                     "aircraft_state" if is_state else "odom", reliable)
@@ -499,8 +527,8 @@ class LiveLink:
                                       raw=True)
         self.node.create_subscription(BankCommand, "bank_command", lambda m: self._on("bank_command", m), reliable,
                                       raw=True)
-        self.node.create_subscription(DiagnosticArray, "/diagnostics", lambda m: self._on("/diagnostics", m),
-                                      reliable, raw=True)
+        self.node.create_subscription(DiagnosticArray, absolute(namespace, "/diagnostics"),
+                                      lambda m: self._on("/diagnostics", m), reliable, raw=True)
 
     def _on(self, topic: str, raw: bytes) -> None:
         from rclpy.serialization import deserialize_message
@@ -641,16 +669,17 @@ def run_live(source: Any, settings: Any, ns: argparse.Namespace, out: OutputBag 
 
     import rclpy
 
-    proc = None
+    proc, namespace = None, ns.namespace
     if not ns.no_spawn:
         isolate_dds()
+        namespace = namespace or unique_namespace("hg_replay")
         values = params_from_file(ns.params)
         params = node_params_file(values, Path(tempfile.mkdtemp()) / "params.yaml") if values else None
-        proc = spawn_node(str(params) if params else None)
+        proc = spawn_node(str(params) if params else None, namespace)
     context = rclpy.Context()
     rclpy.init(context=context)
     rec = rec if rec is not None else Record()
-    link = LiveLink(context, source.topic.msgtype, out, rec)
+    link = LiveLink(context, source.topic.msgtype, out, rec, namespace)
     try:
         _drive(LockStep(link, settings, proc, ns.timeout), source, rec, ns.rate, progress)
         link.spin_until(lambda: False, 0.2)  # the last commands and diagnostics

@@ -244,17 +244,19 @@ class Flight:
 class SimLink:
     """The simulator's rclpy node: /clock and aircraft_state out, bank_command and approach_path in."""
 
-    def __init__(self, context: Any) -> None:  # noqa: ANN401
+    def __init__(self, context: Any, namespace: str = "") -> None:  # noqa: ANN401
         from homotopy_guidance_msgs.msg import AircraftState, ApproachPath, BankCommand
         from rclpy.executors import SingleThreadedExecutor
         from rclpy.node import Node
         from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
         from rosgraph_msgs.msg import Clock
 
-        self.node = Node("homotopy_guidance_sim", context=context)
+        from homotopy_guidance.replay import absolute
+
+        self.node = Node("homotopy_guidance_sim", namespace=namespace or "/", context=context)
         self.executor = SingleThreadedExecutor(context=context)
         self.executor.add_node(self.node)
-        self.clock_pub = self.node.create_publisher(Clock, "/clock", 10)
+        self.clock_pub = self.node.create_publisher(Clock, absolute(namespace, "/clock"), 10)
         self.state_pub = self.node.create_publisher(AircraftState, "aircraft_state", 10)
         latched = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE,
                              durability=DurabilityPolicy.TRANSIENT_LOCAL)
@@ -463,6 +465,8 @@ def parse_args(args: list[str] | None) -> argparse.Namespace:
     p.add_argument("--speed", type=float, default=1.0, help="sim time per real time (0: as fast as possible)")
     p.add_argument("--no-spawn", action="store_true", help="use a running homotopy_guidance_node (sim time)")
     p.add_argument("--timeout", type=float, default=60.0, help="seconds to wait for the node's first plan")
+    p.add_argument("--namespace", default="", help="the node's namespace; its /clock remapped into it "
+                   "(default: none with --no-spawn, a unique one when spawning)")
     return p.parse_args(args)
 
 
@@ -480,16 +484,17 @@ def run(sc: Scenario, ns: argparse.Namespace) -> Flight:
     """Spawn the node (DDS-isolated, sim time) unless --no-spawn, then fly."""
     import rclpy
 
-    from homotopy_guidance.replay import isolate_dds, node_params_file, spawn_node, stop_node
+    from homotopy_guidance.replay import isolate_dds, node_params_file, spawn_node, stop_node, unique_namespace
 
-    proc = None
+    proc, namespace = None, ns.namespace
     if not ns.no_spawn:
         isolate_dds()
+        namespace = namespace or unique_namespace("hg_sim")
         params = node_params_file(sc.guidance, Path(tempfile.mkdtemp()) / "params.yaml")
-        proc = spawn_node(str(params))
+        proc = spawn_node(str(params), namespace)
     context = rclpy.Context()
     rclpy.init(context=context)
-    link = SimLink(context)
+    link = SimLink(context, namespace)
     try:
         return fly(link, sc, ns.speed, proc, ns.timeout)
     except SimError as err:

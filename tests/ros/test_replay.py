@@ -263,3 +263,25 @@ def test_invalid_params_file(tmp_path, capsys):
     bad = tmp_path / "p.yaml"
     bad.write_text("homotopy_guidance:\n  ros__parameters:\n    limits:\n      max_bank: 2.0\n")
     expect_error(capsys, FIXTURES / "tight", ("invalid parameters", "max_bank"), "--params", str(bad))
+
+
+def test_running_node_and_odometry_input(tmp_path, capsys, spawn_ros, ros_env):
+    """--no-spawn: a node started here (sim time, the scenario's parameters), fed nav_msgs/Odometry
+    on ``odom``; its plans are again those of the offline replay of the same bag."""
+    odom, live_out, off_out = tmp_path / "odom", tmp_path / "live", tmp_path / "offline"
+    odometry_bag(FIXTURES / "tight", odom)
+    node_params = replay.node_params_file(replay.params_from_file(params("tight")), tmp_path / "node.yaml")
+    namespace = replay.unique_namespace("test_replay")  # other test runs may share this DDS domain
+    node = spawn_ros("homotopy_guidance_node", "--ros-args", "-p", "use_sim_time:=true", "--params-file",
+                     str(node_params), *replay.node_remaps(namespace))
+    exe = shutil.which("homotopy_guidance_replay", path=ros_env.get("PATH"))
+    proc = subprocess.run([exe, str(odom), "--no-spawn", "--namespace", namespace, "--params", params("tight"),
+                           "--rate", "0", "--json", "--quiet", "--out", str(live_out)], env=ros_env,
+                          capture_output=True, text=True, timeout=300, check=False)
+    node.check_alive()
+    assert proc.returncode == 0, proc.stderr[-4000:] + node.output()[-3000:]
+    assert json.loads(proc.stdout)["topic"] == "odom"
+    rc, _, _ = offline(capsys, odom, "--params", params("tight"), "--out", str(off_out))
+    assert rc == 0
+    live, off = approach_paths(live_out), approach_paths(off_out)
+    assert len(live) == len(off) >= 2 and replay.plans_equal(live, off, tol=1e-9) == ""
