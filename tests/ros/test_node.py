@@ -119,6 +119,7 @@ class Probe:
         self.node_name = name
 
     def now(self) -> float:
+        """Stamp for published states (system time, as the node's clock)."""
         return time.time()
 
     def wait(self, predicate: Callable[[], object], what: str, timeout: float = 15.0) -> object:
@@ -166,9 +167,8 @@ class Probe:
     def settle(self, scenario: tuple = LEFT_BASE) -> ApproachPath:
         """Drive a valid scenario until it is planned OK and commanded with status OK."""
         t0, n = self.now(), len(self.commands)
-        plan = self.drive(lambda t: state_msg(t, scenario), lambda: self.plan_after(t0, OK) and
+        return self.drive(lambda t: state_msg(t, scenario), lambda: self.plan_after(t0, OK) and
                           self.command_after(n, OK) and self.plan_after(t0, OK), f"an OK plan of {scenario}")
-        return plan
 
     def diag_after(self, index: int, predicate: Callable[[dict], bool]) -> dict | None:
         for status in self.diagnostics[index:]:
