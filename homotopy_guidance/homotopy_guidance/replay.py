@@ -37,8 +37,9 @@ only see the (clock, latest sample) pairs the mirror saw:
    next clock step is covered by 1-3.
 
 So no plan is skipped or made from another sample because a solve was slow; a divergence is not
-hidden either: the replay stops with exit code 1 when the node does not publish the plan the
-mirror made. Limitation: a gap in the input longer than ``input_timeout`` (staleness decided on
+hidden either: the replay stops with exit code 1 when the node does not publish a plan the
+mirror made, and at the end it checks that the node's plans are the mirror's (count, statuses,
+stamps, arrays within 1e-9). Limitation: a gap in the input longer than ``input_timeout`` (staleness decided on
 the node's receive time) is not covered by the lock-step. ``--rate R`` caps the pace at R x
 real time (0: as fast as the lock-step allows). Every ``approach_path``, ``bank_command`` and
 ``/diagnostics`` message the node publishes is recorded into OUTPUT_BAG (bag time = sim time);
@@ -594,10 +595,25 @@ class LockStep:
     """The live protocol of the module docstring, step by step, against a mirror Guidance."""
 
     def __init__(self, link: LiveLink, settings: Any, proc: Any, timeout: float) -> None:
+        from homotopy_guidance import conversions
+
         self.link, self.proc, self.timeout = link, proc, timeout
-        self.mirror = Schedule(new_guidance(settings), settings.command_rate, lambda p, now: None)
+        self.expected: list[Any] = []
+        """The mirror's approach_path messages: what the node must publish."""
+        guidance = new_guidance(settings)
+
+        def expect(p: Plan, now: float) -> None:
+            self.expected.append(conversions.approach_path(p, guidance.plan_in_force))
+
+        self.mirror = Schedule(guidance, settings.command_rate, expect)
         self.rate = settings.command_rate
         self.prev_ns: int | None = None
+
+    def verify(self) -> None:
+        """LiveError unless the node published exactly the mirror's plans (same count, arrays within 1e-9)."""
+        diff = plans_equal(self.link.rec.paths, self.expected)
+        if diff:
+            raise LiveError(f"the node's plans differ from the replay's mirror: {diff}")
 
     def wait_ready(self) -> None:
         """Node up: it subscribes to the states and answers the first /clock with a command."""
@@ -681,8 +697,10 @@ def run_live(source: Any, settings: Any, ns: argparse.Namespace, out: OutputBag 
     rec = rec if rec is not None else Record()
     link = LiveLink(context, source.topic.msgtype, out, rec, namespace)
     try:
-        _drive(LockStep(link, settings, proc, ns.timeout), source, rec, ns.rate, progress)
+        lock = LockStep(link, settings, proc, ns.timeout)
+        _drive(lock, source, rec, ns.rate, progress)
         link.spin_until(lambda: False, 0.2)  # the last commands and diagnostics
+        lock.verify()
     except LiveError as err:
         log = stop_node(proc) if proc is not None else ""
         proc = None
