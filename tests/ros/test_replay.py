@@ -285,3 +285,21 @@ def test_running_node_and_odometry_input(tmp_path, capsys, spawn_ros, ros_env):
     assert rc == 0
     live, off = approach_paths(live_out), approach_paths(off_out)
     assert len(live) == len(off) >= 2 and replay.plans_equal(live, off, tol=1e-9) == ""
+
+
+def test_a_node_that_plans_differently_is_reported(tmp_path, spawn_ros, ros_env):
+    """A running node with another replan period than --params: the lock-step notices (exit 1),
+    and the output bag keeps what was recorded."""
+    values = {**replay.params_from_file(params("tight")), "replan_period": 2.0}
+    node_params = replay.node_params_file(values, tmp_path / "node.yaml")
+    namespace = replay.unique_namespace("test_replay")
+    spawn_ros("homotopy_guidance_node", "--ros-args", "-p", "use_sim_time:=true", "--params-file",
+              str(node_params), *replay.node_remaps(namespace))
+    exe = shutil.which("homotopy_guidance_replay", path=ros_env.get("PATH"))
+    out = tmp_path / "live"
+    proc = subprocess.run([exe, str(FIXTURES / "tight"), "--no-spawn", "--namespace", namespace, "--params",
+                           params("tight"), "--rate", "0", "--quiet", "--timeout", "5", "--out", str(out)],
+                          env=ros_env, capture_output=True, text=True, timeout=300, check=False)
+    assert proc.returncode == 1, proc.stdout + proc.stderr
+    assert "live replay failed" in proc.stderr and "mirror" in proc.stderr
+    assert len(bags.read_topic(out, "approach_path")) >= 1
