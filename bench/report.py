@@ -287,8 +287,8 @@ def _target_checks(report: Report) -> list[tuple[str, bool]]:
     spread_text = (
         f"p99 <= 1.5x median (wall clock): Fig. 1 {fig1.spread:.2f}, worst seed case {worst_spread:.2f}, "
         f"envelope pooled {env_h.spread:.2f} (different cases pooled). The same calls by CPU time of this process "
-        f"(without the time the shared machine gave to other jobs): Fig. 1 {fig1.cpu_spread:.2f}, worst seed case "
-        f"{worst_cpu:.2f}"
+        "(excludes time other jobs held the core; still includes their cache and hypervisor effects): "
+        f"Fig. 1 {fig1.cpu_spread:.2f}, worst seed case {worst_cpu:.2f}"
     )
     return [
         (median_text, max(worst_median, env_h.median) <= TARGET_MEDIAN),
