@@ -373,7 +373,10 @@ def result(flight: Flight, sc: Scenario) -> dict[str, Any]:
         "heading_error_deg": math.degrees(c["heading_error"]) if c else None,
         "altitude_at_threshold_m": c["altitude"] if c else None,
         "max_bank_deg": math.degrees(flown), "max_bank_command_deg": math.degrees(commanded),
-        "max_bank_limit_deg": math.degrees(max_bank), "replans": len(flight.plans), "plan_statuses": statuses,
+        "max_bank_limit_deg": math.degrees(max_bank),
+        "max_roll_rate_deg_s": math.degrees(max_roll_rate(flight)),
+        "max_roll_rate_limit_deg_s": math.degrees(float(sc.guidance.get("limits.max_roll_rate", math.radians(10.0)))),
+        "replans": len(flight.plans), "plan_statuses": statuses,
         "first_turn": TURN_NAMES.get(flight.plans[0].turn_direction, "?") if flight.plans else None,
         "solve_time_median_s": statistics.median(solve) if solve else None,
         "solve_time_max_s": max(solve) if solve else None, "bank_commands": flight.commands,
@@ -382,6 +385,14 @@ def result(flight: Flight, sc: Scenario) -> dict[str, Any]:
                             and abs(out["heading_error_deg"]) <= HEADING_BAR_DEG
                             and flown <= max_bank and commanded <= max_bank)
     return out
+
+
+def max_roll_rate(flight: Flight) -> float:
+    """Largest |d bank / dt| flown (rad/s); not part of the bar, reported beside the guidance's limit."""
+    if len(flight.bank) < 2:
+        return 0.0
+    t, phi = np.array([b[0] for b in flight.bank]), np.array([b[1] for b in flight.bank])
+    return float(np.max(np.abs(np.diff(phi) / np.diff(t))))
 
 
 LATERAL_BAR = 10.0
@@ -399,6 +410,8 @@ def print_result(r: dict[str, Any]) -> None:
         print(f"  heading error   {r['heading_error_deg']:+.3f} deg (bar {HEADING_BAR_DEG:g} deg)")
     print(f"  max |bank|      flown {r['max_bank_deg']:.2f} deg, commanded {r['max_bank_command_deg']:.2f} deg "
           f"(limit {r['max_bank_limit_deg']:.2f} deg)")
+    print(f"  max roll rate   flown {r['max_roll_rate_deg_s']:.2f} deg/s (guidance limit "
+          f"{r['max_roll_rate_limit_deg_s']:.2f} deg/s; not part of the bar)")
     solve = "n/a" if r["solve_time_max_s"] is None else \
         f"median {r['solve_time_median_s'] * 1e3:.1f} ms, max {r['solve_time_max_s'] * 1e3:.1f} ms"
     statuses = ", ".join(f"{k} {v}" for k, v in sorted(r["plan_statuses"].items()))

@@ -2,7 +2,7 @@
 
 The closed-loop tests run the console script in a child process; it spawns its own DDS-isolated
 guidance node with use_sim_time:=true and drives /clock itself at SPEED x real time (waiting at
-each command tick for the node's command), so a ~120 s approach takes ~15 s. The bar (issue 5):
+each command tick for the node's command), so a ~120 s approach takes ~20 s. The bar (issue 5):
 every bundled scenario reaches the threshold with |lateral error| <= 10 m, |heading error| <= 2 deg
 and |bank| <= limits.max_bank all the way (flown and commanded).
 """
@@ -19,7 +19,7 @@ import pytest
 
 from homotopy_guidance import bags, replay, sim
 
-SPEED = "10"
+SPEED = "8"
 NAMES = sim.scenario_names()
 
 
@@ -96,6 +96,8 @@ def check_bar(r: dict, name: str) -> None:
     assert abs(r["heading_error_deg"]) <= sim.HEADING_BAR_DEG, r
     assert r["max_bank_deg"] <= limit and r["max_bank_command_deg"] <= limit, r
     assert math.isclose(r["max_bank_limit_deg"], limit)
+    roll_limit = math.degrees(float(sc.aircraft["max_roll_rate"]))
+    assert 0.0 < r["max_roll_rate_deg_s"] <= roll_limit + 1e-6  # the aircraft's own roll-rate limit
     assert r["meets_bar"] is True
     assert r["replans"] >= 2 and r["plan_statuses"].get("OK", 0) >= 1
     assert 0.0 < r["solve_time_median_s"] <= r["solve_time_max_s"] < 2.0
