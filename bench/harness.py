@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import gc
 import math
+import resource
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -21,14 +22,22 @@ class Timing:
     samples: list[float] = field(default_factory=list)
     cpu: list[float] = field(default_factory=list)
     """CPU time of this process per call: excludes time the shared machine ran other jobs."""
+    preempted: list[bool] = field(default_factory=list)
+    """Whether the thread was involuntarily switched out during the call."""
+
+    @property
+    def undisturbed(self) -> Timing:
+        """The calls during which the scheduler never switched this thread out."""
+        keep = [i for i, p in enumerate(self.preempted) if not p]
+        return Timing([self.samples[i] for i in keep], [self.cpu[i] for i in keep], [False] * len(keep))
 
     @property
     def median(self) -> float:
-        return float(np.median(self.samples))
+        return float(np.median(self.samples)) if self.samples else math.nan
 
     @property
     def p99(self) -> float:
-        return float(np.percentile(self.samples, 99))
+        return float(np.percentile(self.samples, 99)) if self.samples else math.nan
 
     @property
     def spread(self) -> float:
@@ -70,16 +79,26 @@ class Run:
 
 
 def time_calls(fn: Callable[[], Answer], repeats: int) -> tuple[Timing, Answer]:
-    """Call ``fn`` ``repeats`` times; wall and CPU clocks around each call only (GC left on)."""
+    """Call ``fn`` ``repeats`` times; wall and CPU clocks and preemptions around each call only (GC left on)."""
     timing = Timing()
     answer = None
     for _ in range(repeats):
+        s0 = _preemptions()
         c0, t0 = time.process_time(), time.perf_counter()
         answer = fn()
         t1, c1 = time.perf_counter(), time.process_time()
+        timing.preempted.append(_preemptions() > s0)
         timing.samples.append(t1 - t0)
         timing.cpu.append(c1 - c0)
     return timing, answer
+
+
+_RUSAGE = getattr(resource, "RUSAGE_THREAD", resource.RUSAGE_SELF)
+
+
+def _preemptions() -> int:
+    """Involuntary context switches of this thread so far (the scheduler ran something else)."""
+    return resource.getrusage(_RUSAGE).ru_nivcsw
 
 
 BLOCKS = 5
@@ -105,6 +124,7 @@ def run_case(case: Case, solvers: dict, repeats: dict[str, int], blocks: int = B
             timing, answers[name] = time_calls(lambda s=solver: s.solve(case), count)
             timings[name].samples += timing.samples
             timings[name].cpu += timing.cpu
+            timings[name].preempted += timing.preempted
     runs = [Run(case, name, timings[name], answers[name], verify(case, answers[name])) for name in solvers]
     _set_gaps(runs)
     return runs

@@ -64,11 +64,21 @@ def _find(runs: list[Run], case: str, solver: str) -> Run:
 
 
 def _pooled(runs: list[Run]) -> Timing:
-    return Timing([t for r in runs for t in r.timing.samples], [t for r in runs for t in r.timing.cpu])
+    return Timing(
+        [t for r in runs for t in r.timing.samples],
+        [t for r in runs for t in r.timing.cpu],
+        [p for r in runs for p in r.timing.preempted],
+    )
 
 
 def _case_medians(runs: list[Run], solver: str) -> np.ndarray:
     return np.array([r.timing.median for r in _by(runs, solver)])
+
+
+def undisturbed_text(t: Timing) -> str:
+    """p99/median of the calls never preempted, with how many they were."""
+    u = t.undisturbed
+    return f"{u.spread:.2f} ({u.n} of {t.n})" if u.n else f"- (0 of {t.n})"
 
 
 def verdict_text(run: Run) -> str:
@@ -288,7 +298,8 @@ def _target_checks(report: Report) -> list[tuple[str, bool]]:
         f"p99 <= 1.5x median (wall clock): Fig. 1 {fig1.spread:.2f}, worst seed case {worst_spread:.2f}, "
         f"envelope pooled {env_h.spread:.2f} (different cases pooled). The same calls by CPU time of this process "
         "(excludes time other jobs held the core; still includes their cache and hypervisor effects): "
-        f"Fig. 1 {fig1.cpu_spread:.2f}, worst seed case {worst_cpu:.2f}"
+        f"Fig. 1 {fig1.cpu_spread:.2f}, worst seed case {worst_cpu:.2f}. Wall clock of the calls the scheduler never "
+        f"switched out: Fig. 1 {undisturbed_text(fig1)} (a diagnostic only: biased toward short calls)"
     )
     return [
         (median_text, max(worst_median, env_h.median) <= TARGET_MEDIAN),
@@ -319,6 +330,7 @@ def headline_table(report: Report) -> str:
                 ms(min(t.samples)),
                 f"{t.spread:.2f}",
                 f"{t.cpu_spread:.2f}",
+                undisturbed_text(t),
                 str(t.n),
                 f"{ipopt / t.median:.2f}",
                 "this machine, this run",
@@ -336,6 +348,7 @@ def headline_table(report: Report) -> str:
                 ms(min(t.samples)),
                 f"{t.spread:.2f}",
                 f"{t.cpu_spread:.2f}",
+                undisturbed_text(t),
                 str(t.n),
                 "-",
                 "this machine, this run",
@@ -352,10 +365,23 @@ def headline_table(report: Report) -> str:
             "-",
             "-",
             "-",
+            "-",
             "**another machine, from the paper** (3.4 GHz CPU, Windows)",
         ]
     )
-    header = ["solver", "N", "median ms", "p99 ms", "min ms", "p99/med", "CPU p99/med", "n", "IPOPT med / med", "where"]
+    header = [
+        "solver",
+        "N",
+        "median ms",
+        "p99 ms",
+        "min ms",
+        "p99/med",
+        "CPU p99/med",
+        "p99/med, calls never preempted",
+        "n",
+        "IPOPT med / med",
+        "where",
+    ]
     return table(header, rows)
 
 
