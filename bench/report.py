@@ -575,7 +575,7 @@ def _scaling_section(report: Report) -> str:
     s_h, s_i = slope(report.scaling, "homotopy"), slope(report.scaling, "ipopt")
     c_h, c_i = slope(report.scaling, "homotopy", cpu=True), slope(report.scaling, "ipopt", cpu=True)
     return (
-        "## Scaling with N (Fig. 1)\n\nReference cost: solve_bvp at tol 1e-10 from the N = 400 homotopy answer, "
+        f"## Scaling with N (Fig. 1)\n\nReference cost: solve_bvp at tol {ref.tol:g} from the N = 400 homotopy answer, "
         f"J = {ref.bvp_cost:.10g} (mesh {ref.bvp_mesh}); homotopy at N = 1600: J = {ref.homotopy_1600_cost:.10g} "
         f"(rel. {(ref.homotopy_1600_cost - ref.bvp_cost) / ref.bvp_cost:.1e}).\n\n"
         f"{scaling_table(report.scaling, ref)}\n\n"

@@ -43,6 +43,7 @@ class Config:
     scaling_repeats: tuple[int, int]
     profile_solves: int
     node_seconds: float
+    reference_tol: float
     """Recording time per node configuration; 0 skips the node."""
 
 
@@ -55,6 +56,7 @@ FULL = Config(
     scaling_repeats=(50, 20),
     profile_solves=300,
     node_seconds=20.0,
+    reference_tol=1e-10,
 )
 QUICK = Config(
     seed_repeats={"homotopy": 5, "ipopt": 3, "solve_bvp": 1},
@@ -65,6 +67,7 @@ QUICK = Config(
     scaling_repeats=(3, 2),
     profile_solves=10,
     node_seconds=0.0,
+    reference_tol=1e-8,
 )
 
 
@@ -123,7 +126,7 @@ def run(config: Config, command: str) -> Report:
     print("scaling ...", flush=True)
     fig1 = seed_cases()[0]
     scal = run_scaling(fig1, config.scaling_nodes, *config.scaling_repeats)
-    ref = reference(fig1)
+    ref = reference(fig1, config.reference_tol)
     print("profile ...", flush=True)
     prof = breakdown(fig1, rounds=config.profile_solves)
     top, total = cprofile_top(fig1, solves=config.profile_solves)

@@ -35,19 +35,20 @@ class Reference:
 
     bvp_cost: float
     bvp_mesh: int
+    tol: float
     homotopy_1600_cost: float
 
 
-def reference(case: Case) -> Reference:
-    """solve_bvp at tol 1e-10 started from the N = 400 homotopy answer; and the N = 1600 homotopy."""
+def reference(case: Case, tol: float = 1e-10) -> Reference:
+    """solve_bvp at ``tol`` started from the N = 400 homotopy answer; and the N = 1600 homotopy."""
     res = solve_approach(case.x0, case.y0, case.psi0, case.rf, nodes=400)
     start = np.vstack((res.kappa, res.psi, res.x, res.y, res.lam.T))
-    answer = Bvp(tol=1e-10, max_nodes=200_000).solve(case, start=start, r0=res.r)
+    answer = Bvp(tol=tol, max_nodes=200_000).solve(case, start=start, r0=res.r)
     if not answer.converged:
         raise RuntimeError(f"reference solve_bvp failed: {answer.detail}")
     fine = solve_approach(case.x0, case.y0, case.psi0, case.rf, nodes=1600)
     mesh = int(answer.detail.rsplit("mesh ", 1)[1].rstrip(")"))
-    return Reference(answer.cost, mesh, fine.cost)
+    return Reference(answer.cost, mesh, tol, fine.cost)
 
 
 def run_scaling(case: Case, nodes_list: list[int], repeats_h: int, repeats_i: int) -> list[ScalingRow]:
