@@ -57,6 +57,7 @@ def straight_line_guess(problem: ApproachProblem) -> np.ndarray:
     zn, _ = split(z, problem.nodes)
     s = np.linspace(1.0, 0.0, problem.nodes + 1)  # from the initial to the final value 0
     bump = max(HEADING_BUMP - abs(problem.psi0), 0.0) * (-1.0 if problem.y0 > 0.0 else 1.0)
+    zn[:, KAPPA] = problem.kappa0 * s
     zn[:, PSI] = problem.psi0 * s + bump * np.sin(math.pi * s)
     zn[:, X] = problem.x0 * s
     zn[:, Y] = problem.y0 * s
@@ -257,12 +258,14 @@ def solve_approach(
     steps: int = 20,
     newton_steps: int = 2,
     tol: float = 1e-8,
+    kappa0: float = 0.0,
     guess: ApproachResult | None = None,
     record: bool = False,
 ) -> ApproachResult:
     """Minimum integral of squared curvature rate from (x0, y0, psi0) to the threshold.
 
-    Nondimensional: threshold at the origin, landing along +x, path length ``rf``.
+    Nondimensional: threshold at the origin, landing along +x, path length ``rf``,
+    initial curvature ``kappa0`` (the seed's 0: wings level).
     ``psi0``'s 2 pi branch selects the turn (see :func:`solve_both_turns`). The cost is
     ``4 * steps + newton_steps`` Jacobian factorizations, whatever the data
     (:func:`linear_solve_count`).
@@ -277,8 +280,8 @@ def solve_approach(
     try:
         options = HomotopyOptions(steps=steps, newton_steps=newton_steps, tol=tol)
     except (TypeError, ValueError) as exc:
-        return _failed(ApproachProblem(x0, y0, psi0, rf, nodes), SolveStatus.INVALID_INPUT, str(exc))
-    return solve(ApproachProblem(x0, y0, psi0, rf, nodes), options, guess=guess, record=record)
+        return _failed(ApproachProblem(x0, y0, psi0, rf, nodes, kappa0), SolveStatus.INVALID_INPUT, str(exc))
+    return solve(ApproachProblem(x0, y0, psi0, rf, nodes, kappa0), options, guess=guess, record=record)
 
 
 def turn_branches(psi0: float) -> tuple[float, float]:

@@ -78,7 +78,7 @@ def residual(z: np.ndarray, problem: ApproachProblem) -> np.ndarray:
     rate[:, LAM1] = -lam2
     rate[:, LAM2] = lam3 * sin_psi - lam4 * cos_psi
     intervals = np.diff(zn, axis=0) - 0.5 * h * (rate[:-1] + rate[1:])
-    start = zn[0, :N_BC] - (0.0, problem.psi0, problem.x0, problem.y0)
+    start = zn[0, :N_BC] - (problem.kappa0, problem.psi0, problem.x0, problem.y0)
     return np.concatenate((start, intervals.ravel(), zn[-1, :N_BC]))
 
 

@@ -4,11 +4,13 @@ Independent variable: downrange r in [0, rF] (the path length in level flight).
 States: curvature kappa, heading psi, position (x, y) = (xi, eta); input u = d kappa/dr::
 
     d kappa/dr = u,   d psi/dr = kappa,   dx/dr = cos psi,   dy/dr = sin psi   (19-22)
-    kappa(0) = 0, psi(0) = psi0, x(0) = x0, y(0) = y0                          (23)
+    kappa(0) = kappa0, psi(0) = psi0, x(0) = x0, y(0) = y0                     (23)
     kappa(rF) = psi(rF) = x(rF) = y(rF) = 0                                     (24)
     minimise J = integral_0^rF u**2 / 2 dr                                      (25)
 
-The threshold is the origin and the landing direction is +x (heading 0). psi0 is not
+The threshold is the origin and the landing direction is +x (heading 0). The seed takes
+kappa0 = 0 ("if the initial bank angle is 0"); a replan in flight starts from the
+aircraft's current curvature instead, so that the bank command is continuous. psi0 is not
 reduced modulo 2*pi: psi0 and psi0 - 2*pi are different problems (a right and a left
 turn onto the same final heading, seed Fig. 3).
 """
@@ -37,6 +39,8 @@ class ApproachProblem:
         Path length to fly (final downrange); must exceed the distance to the threshold.
     nodes : int
         Number of intervals N of the discretisation.
+    kappa0 : float
+        Initial curvature (seed: 0), positive for a left turn.
     """
 
     x0: float
@@ -44,11 +48,12 @@ class ApproachProblem:
     psi0: float
     rf: float
     nodes: int = 100
+    kappa0: float = 0.0
 
     def __post_init__(self) -> None:
         # Accept numpy scalars and whole-number floats; anything else is left as given
         # for invalid_reason() to report (a solve reports, it does not raise).
-        for name in ("x0", "y0", "psi0", "rf"):
+        for name in ("x0", "y0", "psi0", "rf", "kappa0"):
             v = getattr(self, name)
             if isinstance(v, numbers.Real) and not isinstance(v, bool):
                 object.__setattr__(self, name, float(v))
@@ -63,7 +68,7 @@ class ApproachProblem:
 
     def invalid_reason(self) -> str:
         """Why the data are outside the domain of the method, or '' if they are fine."""
-        values = (self.x0, self.y0, self.psi0, self.rf)
+        values = (self.x0, self.y0, self.psi0, self.rf, self.kappa0)
         if not all(isinstance(v, float) and math.isfinite(v) for v in values):
             return f"non-finite or non-numeric problem data {values}"
         if not isinstance(self.nodes, int) or self.nodes < MIN_NODES:

@@ -59,7 +59,7 @@ class ApproachResult:
     residual_norm : float
         Max-norm of the discretised necessary conditions f at the returned iterate.
     bc_error : ndarray, shape (8,)
-        Boundary-condition errors ``[kappa(0), psi(0)-psi0, x(0)-x0, y(0)-y0,
+        Boundary-condition errors ``[kappa(0)-kappa0, psi(0)-psi0, x(0)-x0, y(0)-y0,
         kappa(rF), psi(rF), x(rF), y(rF)]``.
     linear_solves : int
         Jacobian factorizations used; fixed by the options alone.

@@ -360,3 +360,15 @@ def test_straight_in_heading_zero_is_solved_not_raised() -> None:
 def test_turn_branches_stay_in_their_ranges_for_tiny_negative_headings() -> None:
     right, left = turn_branches(-1e-17)
     assert 0.0 <= right < 2 * math.pi and -2 * math.pi <= left < 0.0
+
+
+def test_initial_curvature_is_met_and_continues_a_turn() -> None:
+    """kappa(0) = kappa0 generalises the seed's wings-level start (a replan mid-turn)."""
+    base = solve_approach(-1.0, -0.5, 3 * math.pi / 4, 2.0)
+    k = 12
+    mid = solve_approach(base.x[k], base.y[k], base.psi[k], base.rf - base.r[k], kappa0=base.kappa[k], nodes=100 - k)
+    assert mid.converged, mid.message
+    assert mid.kappa[0] == pytest.approx(base.kappa[k], abs=1e-10)
+    # Bellman: the tail of an optimum is the optimum of the tail problem (same grid nodes).
+    np.testing.assert_allclose(mid.x, base.x[k:], atol=1e-8)
+    np.testing.assert_allclose(mid.kappa, base.kappa[k:], atol=1e-7)
