@@ -176,6 +176,9 @@ class RunResult:
     before: ProcStats | None = None
     after: ProcStats | None = None
     command_stamps: list[float] = field(default_factory=list)
+    receive_times: list[float] = field(default_factory=list)
+    load: tuple[float, float] = (math.nan, math.nan)
+    """1-minute load average of the machine at the start and the end."""
     bad_commands: int = 0
     statuses: dict[int, int] = field(default_factory=dict)
 
@@ -201,6 +204,27 @@ class RunResult:
         """Command periods missed: periods lost inside gaps longer than MISSED_FACTOR periods."""
         gaps = self.gaps * COMMAND_RATE
         return int(np.sum(np.round(gaps[gaps > MISSED_FACTOR]) - 1))
+
+    def gap_report(self, count: int = 5) -> list[str]:
+        """The largest gaps: when, how long, and how late the command after the gap was received
+        (a late receipt means the receiving side stalled, not the node's timer)."""
+        stamps, received = np.asarray(self.command_stamps), np.asarray(self.receive_times)
+        gaps = np.diff(stamps)
+        lines = []
+        for i in np.argsort(gaps)[::-1][:count]:
+            lines.append(f"at {stamps[i] - stamps[0]:7.1f} s: gap {1e3 * gaps[i]:6.1f} ms, next command received "
+                         f"{1e3 * (received[i + 1] - stamps[i + 1]):6.1f} ms after its stamp")
+        return lines
+
+    @property
+    def node_missed(self) -> int:
+        """Missed periods inside gaps after which the command arrived on time (< 1 period late): the
+        node's timer, not a stall of the receiving process."""
+        stamps, received = np.asarray(self.command_stamps), np.asarray(self.receive_times)
+        gaps = np.diff(stamps) * COMMAND_RATE
+        late = (received[1:] - stamps[1:]) * COMMAND_RATE
+        mask = (gaps > MISSED_FACTOR) & (late < 1.0)
+        return int(np.sum(np.round(gaps[mask]) - 1))
 
     @property
     def missed_fraction(self) -> float:
@@ -233,8 +257,14 @@ class Driver:
         self.publisher = node.create_publisher(AircraftState, f"{namespace}/aircraft_state", 10)
         self.rejections = -1
         self.commands: list = []
-        node.create_subscription(BankCommand, f"{namespace}/bank_command", self.commands.append, 100)
+        self.received: list[float] = []
+        """Receive time (time.time()) of each of ``commands``."""
+        node.create_subscription(BankCommand, f"{namespace}/bank_command", self._on_command, 100)
         node.create_subscription(DiagnosticArray, "/diagnostics", self._on_diagnostics, 100)
+
+    def _on_command(self, msg) -> None:
+        self.commands.append(msg)
+        self.received.append(time.time())
 
     def _on_diagnostics(self, msg) -> None:
         for status in msg.status:
@@ -250,6 +280,7 @@ class Driver:
     def run(self, flight: Flight, rate: float, count: int, sample_period: float = 1.0) -> RunResult:
         """Publish ``count`` states at ``rate`` (every TAG_EVERY-th tagged), sampling the node's RSS."""
         result = RunResult(rate=rate, before=proc_stats(self.pid))
+        load0 = os.getloadavg()[0]
         # The counter changes only on rejections: its last value is current (only tags are rejected).
         rejections0, n_cmd = self.rejections, len(self.commands)
         if rejections0 < 0:
@@ -274,6 +305,7 @@ class Driver:
         n_end = len(self.commands)
         self.spin_for(1.2)  # the rejections of the last tags reach a periodic diagnostics message
         result.after = proc_stats(self.pid)
+        result.load = (load0, os.getloadavg()[0])
         result.tagged_received = self.rejections - rejections0
         self._commands_between(n_cmd, n_end, result)
         return result
@@ -287,8 +319,9 @@ class Driver:
         result.sent += 1
 
     def _commands_between(self, first: int, end: int, result: RunResult) -> None:
-        for c in self.commands[first:end]:
+        for c, received in zip(self.commands[first:end], self.received[first:end], strict=True):
             result.command_stamps.append(c.header.stamp.sec + c.header.stamp.nanosec * 1e-9)
+            result.receive_times.append(received)
             result.statuses[c.status] = result.statuses.get(c.status, 0) + 1
             values = (c.bank_angle, c.bank_rate, c.remaining_downrange)
             if not (
@@ -391,17 +424,24 @@ def summary_lines(ramp_results: list[RunResult], soak: RunResult, command: str) 
         f"| bank_command received | {len(soak.command_stamps)} (expected periods {soak.expected_periods}) | |",
         f"| missed command periods (gap > {MISSED_FACTOR} / command_rate) | {soak.missed} "
         f"({soak.missed_fraction:.2%}) | <= {MISSED_BOUND:.0%} |",
+        f"| of which the node's timer (next command received < 1 period after its stamp) | {soak.node_missed} | |",
         f"| largest command gap | {1e3 * float(np.max(gaps)):.1f} ms (period {1e3 / COMMAND_RATE:.0f} ms) | |",
         f"| non-finite or out-of-limit commands | {soak.bad_commands} | 0 |",
         f"| command statuses | {dict(sorted(soak.statuses.items()))} | |",
+        f"| machine load average (1 min) at start -> end | {soak.load[0]:.2f} -> {soak.load[1]:.2f} | |",
         "",
         f"Result: **{'PASS' if verdict(soak) else 'FAIL'}**.",
+        "",
+        "Largest command gaps (command stamps are the node's clock at publication):",
+        "",
+        *[f"- {line}" for line in soak.gap_report()],
         "",
     ]
     return lines
 
 
 def verdict(soak: RunResult) -> bool:
+    """The soak's bounds: RSS growth, missed command periods, no bad command."""
     return soak.rss_growth()[2] < RSS_GROWTH_BOUND and soak.missed_fraction <= MISSED_BOUND and soak.bad_commands == 0
 
 
