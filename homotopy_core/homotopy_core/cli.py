@@ -66,6 +66,7 @@ def _parser() -> argparse.ArgumentParser:
         help="initial heading in rad, e.g. 3pi/4 (write --psi0=-5pi/4 when negative)",
     )
     approach.add_argument("--rf", type=float, required=True, help="path length to the threshold")
+    approach.add_argument("--kappa0", type=float, default=0.0, help="initial curvature (default 0: wings level)")
     approach.add_argument("--nodes", type=_positive_int, default=100, help="intervals N (default 100)")
     approach.add_argument("--steps", type=_positive_int, default=20, help="RK4 steps over alpha (default 20)")
     approach.add_argument(
@@ -150,11 +151,11 @@ def _run_approach(args: argparse.Namespace) -> int:
     warm_up(args.nodes)
     data = (args.x0, args.y0, args.psi0, args.rf)
     if args.turn == "both":
-        pair, seconds = _timed(solve_both_turns, *data, nodes=args.nodes, steps=args.steps)
+        pair, seconds = _timed(solve_both_turns, *data, nodes=args.nodes, steps=args.steps, kappa0=args.kappa0)
         results = {"right": pair.right, "left": pair.left}
         records = {turn: _approach_record(result, seconds / 2) for turn, result in results.items()}
     else:
-        result, seconds = _timed(solve_approach, *data, nodes=args.nodes, steps=args.steps)
+        result, seconds = _timed(solve_approach, *data, nodes=args.nodes, steps=args.steps, kappa0=args.kappa0)
         results, records = {"given": result}, {"given": _approach_record(result, seconds)}
     if args.json:
         print(json.dumps(_json_safe(records["given"] if args.turn == "given" else records), indent=2))
