@@ -556,7 +556,8 @@ def _wrong_text(solver: str, runs: list[Run]) -> str:
             "answers: many tight turns that N = 100 intervals cannot resolve, so the point satisfies the solver's "
             "own discrete conditions but its input, flown, misses the threshold)"
         )
-    return text + f"; {len(wrong) - len(flown)} have no N = 100 extremal near them."
+    no_extremal = sum(not r.verdict.polished for r in wrong)
+    return text + f"; {no_extremal} have no N = 100 extremal near them (Newton on the trapezoidal conditions fails)."
 
 
 def _bvp_mesh_text(runs: list[Run]) -> str:

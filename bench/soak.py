@@ -212,8 +212,10 @@ class RunResult:
         gaps = np.diff(stamps)
         lines = []
         for i in np.argsort(gaps)[::-1][:count]:
-            lines.append(f"at {stamps[i] - stamps[0]:7.1f} s: gap {1e3 * gaps[i]:6.1f} ms, next command received "
-                         f"{1e3 * (received[i + 1] - stamps[i + 1]):6.1f} ms after its stamp")
+            lines.append(
+                f"at {stamps[i] - stamps[0]:7.1f} s: gap {1e3 * gaps[i]:6.1f} ms, next command received "
+                f"{1e3 * (received[i + 1] - stamps[i + 1]):6.1f} ms after its stamp"
+            )
         return lines
 
     @property
