@@ -14,6 +14,7 @@ from solvers import Bvp
 from verify import BC_TOL, MOVE_TOL
 
 SOLVERS = ("homotopy", "ipopt", "solve_bvp")
+COLOURS = {"homotopy": "tab:blue", "ipopt": "tab:orange", "solve_bvp": "tab:green"}
 LOCAL_OPT_GAP = 1e-3
 TARGET_MEDIAN = 10e-3
 TARGET_RATIO = 7.0
@@ -632,6 +633,7 @@ def plot(report: Report, path: Path) -> None:
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    import matplotlib.ticker
 
     fig, (ax0, ax1) = plt.subplots(1, 2, figsize=(13, 5))
     groups = [r.case.name for r in _by(report.seed, "homotopy")] + ["envelope (pooled)"]
@@ -641,7 +643,7 @@ def plot(report: Report, path: Path) -> None:
         xs = np.arange(len(groups)) + (i - 1) * width
         med = [1e3 * t.median for t in timings]
         p99 = [1e3 * t.p99 for t in timings]
-        ax0.bar(xs, med, width, label=f"{solver} median")
+        ax0.bar(xs, med, width, color=COLOURS[solver], label=f"{solver} median")
         ax0.scatter(xs, p99, marker="_", s=200, color="k", zorder=3, label="p99" if i == 0 else None)
     ax0.axhline(1e3 * TARGET_MEDIAN, color="r", ls="--", lw=1, label="10 ms target")
     ax0.set_yscale("log")
@@ -651,13 +653,27 @@ def plot(report: Report, path: Path) -> None:
     ax0.legend(fontsize=8)
     nodes = np.array([r.nodes for r in report.scaling])
     for attr, label in (("homotopy", "homotopy"), ("ipopt", "CasADi + IPOPT")):
+        colour = COLOURS[attr]
         t = np.array([1e3 * getattr(r, attr).median for r in report.scaling])
-        ax1.loglog(nodes, t, "o-", label=f"{label} wall (slope {slope(report.scaling, attr):.2f})")
+        ax1.loglog(nodes, t, "o-", color=colour, label=f"{label} wall (slope {slope(report.scaling, attr):.2f})")
         c = np.array([1e3 * getattr(r, attr).cpu_median for r in report.scaling])
-        ax1.loglog(nodes, c, "s--", alpha=0.6, label=f"{label} CPU (slope {slope(report.scaling, attr, cpu=True):.2f})")
+        ax1.loglog(
+            nodes,
+            c,
+            "s--",
+            color=colour,
+            alpha=0.6,
+            label=f"{label} CPU (slope {slope(report.scaling, attr, cpu=True):.2f})",
+        )
     ax1.loglog(nodes, 1e3 * report.scaling[0].homotopy.median * nodes / nodes[0], "k:", label="linear in N")
     ax1.set_xlabel("intervals N")
-    ax1.set_ylabel("median wall time per solve [ms]")
+    ax1.set_ylabel("median time per solve [ms] (wall: solid, CPU: dashed)")
+    ax1.yaxis.set_major_locator(matplotlib.ticker.LogLocator(base=10.0, subs=(1.0, 2.0, 5.0)))
+    ax1.yaxis.set_major_formatter(matplotlib.ticker.FormatStrFormatter("%g"))
+    ax1.yaxis.set_minor_formatter(matplotlib.ticker.NullFormatter())
+    ax1.xaxis.set_major_formatter(matplotlib.ticker.ScalarFormatter())
+    ax1.xaxis.set_minor_formatter(matplotlib.ticker.NullFormatter())
+    ax1.set_xticks(nodes)
     ax1.set_title("Scaling on Fig. 1")
     ax1.legend(fontsize=8)
     ax1.grid(True, which="both", alpha=0.3)
