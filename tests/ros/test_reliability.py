@@ -387,6 +387,8 @@ class Tally:
     reasons_checked: int = 0
     reason_mismatches: list[str] = field(default_factory=list)
     resent: int = 0
+    duplicates: int = 0
+    """Messages sent again after a timeout whose first copy was counted too (late, not lost)."""
     burst_rates: list[float] = field(default_factory=list)
 
     @property
@@ -429,15 +431,18 @@ def lockstep_phase(probe: Probe, fuzzer: Fuzzer, n: int) -> Tally:
             latest = max(latest, seconds(msg.header.stamp))
             continue
         tally.expected_rejections += 1
-        await_count(probe, msg, base + tally.expected_rejections, tally)
-        check_reason(probe, base + tally.expected_rejections, reason, tally)
-    tally.counted = probe.rejections - base
+        target = base + tally.duplicates + tally.expected_rejections
+        check_reason(probe, target, reason, tally, await_count(probe, msg, target, tally))
+        tally.duplicates += probe.rejections - target
+    tally.counted = probe.rejections - base - tally.duplicates
     tally.lower_bound = tally.expected_rejections
     return tally
 
 
-def await_count(probe: Probe, msg, target: int, tally: Tally) -> None:
-    """Spin until the node has counted ``target`` rejections; publish again once if it is lost (best effort)."""
+def await_count(probe: Probe, msg, target: int, tally: Tally) -> int:
+    """Spin until the node has counted ``target`` rejections; publish again (at most twice) if the
+    message seems lost (best effort). Returns how many copies beyond the first the node counted
+    (a copy sent again may only have been late): 0 unless it was sent again."""
     for attempt in range(3):
         try:
             probe.wait(lambda: probe.rejections >= target, f"rejection #{target}", timeout=1.5)
@@ -447,17 +452,22 @@ def await_count(probe: Probe, msg, target: int, tally: Tally) -> None:
                 raise
             probe.publish(msg)
             tally.resent += 1
-    assert probe.rejections == target, f"{probe.rejections} rejections counted, {target} expected after {msg}"
+    if attempt:
+        probe.helper.spin_for(1.0)  # any copy still in flight
+    extra = probe.rejections - target
+    assert 0 <= extra <= attempt, f"{probe.rejections} rejections counted, {target} expected after {msg}"
+    return extra
 
 
-def check_reason(probe: Probe, count: int, reason: str, tally: Tally) -> None:
-    """The diagnostics message that first carried ``count`` rejections gives the expected reason."""
-    got = probe.reason_at.get(count)
-    if got is None:
-        return  # that diagnostics message was overwritten on our side; the count was still exact
-    tally.reasons_checked += 1
-    if reason not in got:
-        tally.reason_mismatches.append(f"#{count}: expected {reason!r}, reported {got!r}")
+def check_reason(probe: Probe, count: int, reason: str, tally: Tally, copies: int = 0) -> None:
+    """The diagnostics messages that first carried ``count`` (.. + ``copies``) rejections give the reason."""
+    for c in range(count, count + copies + 1):
+        got = probe.reason_at.get(c)
+        if got is None:
+            continue  # that diagnostics message was overwritten on our side; the count was still exact
+        tally.reasons_checked += c == count
+        if reason not in got:
+            tally.reason_mismatches.append(f"#{c}: expected {reason!r}, reported {got!r}")
 
 
 def burst_phase(probe: Probe, fuzzer: Fuzzer, bursts: int, size: int) -> Tally:
@@ -540,8 +550,11 @@ def test_fuzzed_inputs_never_produce_an_invalid_command(probe):
     elapsed = time.monotonic() - t_start
     sent = {k: lock.sent[k] + burst.sent[k] for k in lock.sent}
     print(f"\nfuzz: sent {sent} in {elapsed:.1f} s; lock-step rejections {lock.counted}/{lock.expected_rejections} "
-          f"(resent {lock.resent}, reasons checked {lock.reasons_checked}); bursts counted {burst.counted} in "
+          f"(resent {lock.resent}, {lock.duplicates} of them counted twice, reasons checked {lock.reasons_checked}); "
+          f"bursts counted {burst.counted} in "
           f"[{burst.lower_bound}, {burst.expected_rejections}], burst rate {np.median(burst.burst_rates):.0f} msg/s")
+    probe.process.check_alive()
+    assert_outputs_sane(probe)
     assert sum(sent.values()) >= 10_000 and min(sent.values()) >= 3000, sent
     assert elapsed < FUZZ_BUDGET, elapsed
     assert lock.counted == lock.expected_rejections and lock.resent <= 0.01 * lock.total
@@ -549,10 +562,8 @@ def test_fuzzed_inputs_never_produce_an_invalid_command(probe):
         lock.reason_mismatches[:10]
     assert burst.lower_bound <= burst.counted <= burst.expected_rejections
     assert min(burst.burst_rates) > 20 * COMMAND_RATE  # far above the planning and command rates
-    probe.process.check_alive()
     assert probe.lifecycle_state() == "active"
     assert len(probe.commands) - n_cmd >= 0.5 * elapsed * COMMAND_RATE
-    assert_outputs_sane(probe)
     t0 = time.time()
     plan = probe.drive(lambda t: state_msg(t, RIGHT_BASE), lambda: probe.plan_after(t0), "a plan after the fuzz")
     assert_ends_at_threshold(plan)
