@@ -184,6 +184,16 @@ def to_runway(s: StateSample, cfg: GuidanceConfig) -> tuple[float, float, float]
     return c * dx + n * dy, -n * dx + c * dy, s.heading - cfg.runway_course
 
 
+def initial_curvature(s: StateSample, cfg: GuidanceConfig) -> float:
+    """Curvature (1/m) the aircraft is flying now, from its bank (clamped to the limit).
+
+    A plan starts from it, so a replan mid-turn continues the turn instead of commanding
+    wings level. Inverse of Eq. 18 with REP-103 roll: kappa = -g tan(bank) / V**2.
+    """
+    bank = min(max(s.bank, -cfg.max_bank), cfg.max_bank)
+    return -hc.STANDARD_GRAVITY * math.tan(bank) / speed(s, cfg) ** 2
+
+
 def downrange_for(s: StateSample, cfg: GuidanceConfig, previous: Plan | None) -> float:
     """Path length to fly from this state (m).
 
@@ -239,8 +249,9 @@ class Planner:
                 s, Status.INFEASIBLE, f"downrange {length:.0f} m is not longer than the distance {dist:.0f} m", t0
             )
         try:
+            kappa0 = initial_curvature(s, self.cfg) * dist
             candidates = self._solve_branches(
-                xr / dist, yr / dist, psi_r, length / dist, dist, turn or self.cfg.turn, previous
+                xr / dist, yr / dist, psi_r, kappa0, length / dist, dist, turn or self.cfg.turn, previous
             )
             # _choose converts to SI: airspeed**2 raises OverflowError for airspeed > ~1e154 m/s
             return self._choose(s, candidates, length, dist, t0)
@@ -248,13 +259,13 @@ class Planner:
             # e.g. SingularSystemError from the costate estimate of a degenerate geometry
             return self._failed(s, Status.NOT_CONVERGED, f"solver failed: {exc}", t0)
 
-    def _solve_branches(self, x0, y0, psi_r, rf, dist, turn, previous) -> list[hc.ApproachResult]:
+    def _solve_branches(self, x0, y0, psi_r, kappa0, rf, dist, turn, previous) -> list[hc.ApproachResult]:
         """Solve the wanted turn branches; the branch of the plan in force warm-starts."""
         right, left = hc.turn_branches(psi_r)
         branches = {"right": [right], "left": [left], "auto": [right, left]}[turn]
         results = []
         for psi0 in branches:
-            problem = hc.ApproachProblem(x0, y0, psi0, rf, self.cfg.nodes)
+            problem = hc.ApproachProblem(x0, y0, psi0, rf, self.cfg.nodes, kappa0)
             guess, scale = None, 1.0
             if (
                 previous is not None

@@ -157,12 +157,14 @@ def test_bare_storage_file_is_read(tmp_path, capsys):
 
 
 def odometry_bag(src: Path, dst: Path) -> None:
-    """The fixture's states as nav_msgs/Odometry (pose yaw = heading, twist = airspeed along body x)."""
+    """The fixture's states as nav_msgs/Odometry (pose yaw = heading, roll = bank, twist = airspeed along body x)."""
     types = bags.typestore().types
     with bags.OutputBag(dst) as out:
         out.add_topic("odom", bags.ODOMETRY)
         for t_ns, m in bags.read_topic(src, "aircraft_state"):
-            q = types["geometry_msgs/msg/Quaternion"](0.0, 0.0, math.sin(m.heading / 2), math.cos(m.heading / 2))
+            sr, cr = math.sin(m.bank_angle / 2), math.cos(m.bank_angle / 2)
+            sy, cy = math.sin(m.heading / 2), math.cos(m.heading / 2)
+            q = types["geometry_msgs/msg/Quaternion"](sr * cy, sr * sy, cr * sy, cr * cy)  # yaw after roll
             pose = types["geometry_msgs/msg/Pose"](m.position, q)
             cov = np.zeros(36)
             lin = types["geometry_msgs/msg/Vector3"](m.airspeed, 0.0, 0.0)

@@ -27,7 +27,7 @@ homotopy_guidance:
       nodes: 100
       steps: 20
     command_rate: 20.0
-    replan_period: 5.0            # s: long enough for the aircraft to fly into each plan
+    replan_period: 1.0            # s: the deployed default (config/guidance.yaml)
     input_timeout: 1.0
     replan_deviation: 30.0
     downrange:
