@@ -18,6 +18,9 @@ services:
     command: ["homotopy_guidance_node"]
     restart: unless-stopped
 
+  # The replay spawns its own node on sim time, in a DDS domain and namespace of its own
+  # (so it never drives the deployed node above); add --no-spawn to replay into a node
+  # that runs with use_sim_time:=true instead.
   replay:
     <<: *guidance
     command: ["homotopy_guidance_replay", "/data/input.mcap", "--out", "/data/out.mcap"]
