@@ -324,3 +324,67 @@ def costate_least_squares(psi, kappa, h, ab, rhs, piv, out) -> int:  # noqa: ANN
     out[m] = g0
     out[m + 1] = g1
     return 0
+
+
+@numba.njit(cache=True, nogil=True)
+def rk4_continuation(z, minus_f0, h, steps, ab, rhs, piv, history) -> tuple:  # noqa: ANN001
+    """The seed's Eq. 15 by fixed-step RK4 in one compiled call: dz/dalpha = J(z)^-1 (-f0).
+
+    The same scheme as :func:`homotopy_core.homotopy.rk4_step`, specialised to the
+    approach Jacobian so that no Python runs between the 4 * steps linear solves.
+
+    Parameters
+    ----------
+    z : ndarray, shape (6 (N + 1) + 2,)
+        Initial iterate z0; overwritten with the result.
+    minus_f0 : ndarray, shape (6 N + 8,)
+        -f(z0), the constant right-hand side.
+    h : float
+    steps : int
+    ab, rhs, piv : ndarray
+        Work arrays of :func:`structured_solve`.
+    history : ndarray, shape (steps + 1, 2, N + 1) or (0, 2, N + 1)
+        Receives the path (x, y) at every step when it has rows.
+
+    Returns
+    -------
+    (code, solves) : (int, int)
+        code 0 success, 1 / 2 singular (as structured_solve), 3 non-finite iterate;
+        solves = linear solves done.
+    """
+    n_unk = z.shape[0]
+    nodes = (n_unk - 2) // _NODE_VARS - 1
+    k = np.empty((4, n_unk))
+    zs = np.empty(n_unk)
+    psi = np.empty(nodes + 1)
+    record = history.shape[0] > 0
+    if record:
+        _store_path(z, nodes, history[0])
+    dalpha = 1.0 / steps
+    weights = (0.0, 0.5, 0.5, 1.0)
+    for i in range(steps):
+        for stage in range(4):
+            c = weights[stage] * dalpha
+            for j in range(n_unk):
+                zs[j] = z[j] + c * k[stage - 1, j] if stage > 0 else z[j]
+            for j in range(nodes + 1):
+                psi[j] = zs[_NODE_VARS * j + _PSI]
+            code = structured_solve(psi, zs[n_unk - 2], zs[n_unk - 1], minus_f0, h, ab, rhs, piv, k[stage])
+            if code != 0:
+                return code, 4 * i + stage
+        finite = True
+        for j in range(n_unk):
+            z[j] += dalpha / 6.0 * (k[0, j] + 2.0 * (k[1, j] + k[2, j]) + k[3, j])
+            finite = finite and np.isfinite(z[j])
+        if not finite:
+            return 3, 4 * (i + 1)
+        if record:
+            _store_path(z, nodes, history[i + 1])
+    return 0, 4 * steps
+
+
+@numba.njit(cache=True, nogil=True)
+def _store_path(z, nodes, out) -> None:  # noqa: ANN001
+    for j in range(nodes + 1):
+        out[0, j] = z[_NODE_VARS * j + _X]
+        out[1, j] = z[_NODE_VARS * j + _Y]

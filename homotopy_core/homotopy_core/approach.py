@@ -18,8 +18,8 @@ from typing import NamedTuple
 import numpy as np
 
 from .costate import estimate_costates
-from .discretisation import StructuredSolver, residual, trapezoid_weights
-from .homotopy import HomotopyOptions, SingularSystemError, rk4_step
+from .discretisation import NON_FINITE_CODE, StructuredSolver, residual, trapezoid_weights
+from .homotopy import HomotopyOptions, SingularSystemError
 from .layout import KAPPA, LAM1, LAM2, PSI, X, Y, n_unknowns, split
 from .problem import ApproachProblem
 from .result import STATUS_MESSAGES, ApproachResult, SolveStatus
@@ -103,33 +103,23 @@ def regrid_guess(previous: ApproachResult, problem: ApproachProblem, length_scal
 
 
 def _continue(z0: np.ndarray, problem: ApproachProblem, options: HomotopyOptions, record: bool):
-    """RK4 homotopy then Newton; returns (z, linear solves done, status, history)."""
+    """RK4 homotopy (one compiled call) then Newton; returns (z, linear solves done, status, history)."""
     solver = StructuredSolver(problem.nodes, problem.rf)
-    minus_f0 = -residual(z0, problem)
-    dalpha = 1.0 / options.steps
-    history = [_path(z0, problem.nodes)] if record else None
-    z, solves = z0, 0
+    z = z0.copy()
+    history = np.empty((options.steps + 1 if record else 0, 2, problem.nodes + 1))
+    code, solves = solver.continuation(z, -residual(z0, problem), options.steps, history)
+    if code != 0:
+        status = SolveStatus.NON_FINITE if code == NON_FINITE_CODE else SolveStatus.SINGULAR_JACOBIAN
+        return z, solves, status, history if record else None
     try:
-        for i in range(options.steps):
-            z = rk4_step(lambda zz, _alpha: solver.solve(zz, minus_f0), z, i * dalpha, dalpha)
-            solves += 4
-            if not np.isfinite(z).all():
-                return z, solves, SolveStatus.NON_FINITE, history
-            if record:
-                history.append(_path(z, problem.nodes))
         for _ in range(options.newton_steps):
             z = z + solver.solve(z, -residual(z, problem))
             solves += 1
     except SingularSystemError:
-        return z, solves, SolveStatus.SINGULAR_JACOBIAN, history
+        return z, solves, SolveStatus.SINGULAR_JACOBIAN, history if record else None
     if not np.isfinite(z).all():
-        return z, solves, SolveStatus.NON_FINITE, history
-    return z, solves, SolveStatus.SUCCESS, history
-
-
-def _path(z: np.ndarray, nodes: int) -> np.ndarray:
-    zn, _ = split(z, nodes)
-    return zn[:, [X, Y]].T.copy()
+        return z, solves, SolveStatus.NON_FINITE, history if record else None
+    return z, solves, SolveStatus.SUCCESS, history if record else None
 
 
 def _result(
@@ -139,7 +129,7 @@ def _result(
     status: SolveStatus,
     solves: int,
     costate_solves: int,
-    history: list | None,
+    history: np.ndarray | None,
 ) -> ApproachResult:
     """Package z; a SUCCESS from the iteration is downgraded if f is above tolerance."""
     n = problem.nodes
@@ -171,7 +161,7 @@ def _result(
         u=u,
         lam=lam,
         psi0=problem.psi0,
-        history=None if history is None else np.array(history),
+        history=history,
     )
 
 

@@ -128,6 +128,10 @@ def jacobian(z: np.ndarray, problem: ApproachProblem) -> sp.csr_array:
     return coo.tocsr()
 
 
+NON_FINITE_CODE = 3
+"""Return code of :func:`homotopy_core._kernels.rk4_continuation` for a non-finite iterate."""
+
+
 class StructuredSolver:
     """Solves ``J(z) dz = b`` for the approach Jacobian in O(N) with fixed work.
 
@@ -172,3 +176,12 @@ class StructuredSolver:
         if code == 2:
             raise SingularSystemError("singular Schur complement of the constant costates")
         return out
+
+    def continuation(self, z: np.ndarray, minus_f0: np.ndarray, steps: int, history: np.ndarray) -> tuple[int, int]:
+        """RK4 over alpha in [0, 1] of dz/dalpha = J(z)^-1 (-f0), in place on z (seed Eq. 15).
+
+        Returns (code, linear solves): code 0, 1 or 2 (singular, as :meth:`solve`) or
+        NON_FINITE_CODE. ``history`` (shape (steps + 1, 2, N + 1), or 0 rows for none)
+        receives the path at every step.
+        """
+        return _kernels.rk4_continuation(z, minus_f0, self.h, steps, self._ab, self._rhs, self._piv, history)
