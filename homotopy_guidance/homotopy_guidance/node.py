@@ -7,12 +7,15 @@ on its own thread and publishes the results. Run it with::
     source ros2_ws/activate
     homotopy_guidance_node --ros-args --params-file homotopy_guidance/config/guidance.yaml
 
-Threads: a MultiThreadedExecutor runs the input subscriptions, the command and diagnostics
-timers, the lifecycle and parameter services in the node's default (mutually exclusive)
-callback group, and the
-``plan_approach`` service in another; planning runs on a dedicated thread woken by each
-accepted sample, which plans only the latest sample (``Guidance.due``), so a slow solve
-never queues stale work and never delays the command timer.
+Threads: a SingleThreadedExecutor runs the input subscriptions, the command and diagnostics
+timers, the lifecycle and parameter services and the ``plan_approach`` service (callback
+groups as for a multi-threaded executor: the default one, mutually exclusive, and another for
+the service); planning runs on a dedicated thread woken by each accepted sample, which plans
+only the latest sample (``Guidance.due``), so a slow solve never queues stale work and never
+delays the command timer. (rclpy's MultiThreadedExecutor busy-waits on ready callbacks of a
+busy mutually exclusive group: at 100 Hz of input its main thread took most of a core and
+the GIL, the node dropped up to half of its input and bank_command stalled for up to 2.5 s;
+tests/ros/test_reliability.py, docs/soak.md.)
 """
 
 from __future__ import annotations
@@ -31,7 +34,7 @@ from nav_msgs.msg import Odometry, Path
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, SetParametersResult
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
 from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
-from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.lifecycle import Node, State, TransitionCallbackReturn
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
@@ -404,7 +407,7 @@ def main(args: list[str] | None = None) -> int:
     if node.get_parameter("autostart").value and \
             node.trigger_configure() == TransitionCallbackReturn.SUCCESS:
         node.trigger_activate()
-    executor = MultiThreadedExecutor(num_threads=3)
+    executor = SingleThreadedExecutor()
     executor.add_node(node)
     try:
         executor.spin()
