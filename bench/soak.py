@@ -85,7 +85,7 @@ TAG_EVERY = 20
 TAG_FRAME = "soak-tag"
 MISSED_FACTOR = 1.5
 """A command gap longer than this many periods is a missed period."""
-RAMP_RATES = (50.0, 100.0, 200.0, 400.0, 800.0, 1600.0)
+RAMP_RATES = (50.0, 100.0, 200.0, 400.0, 800.0, 1600.0, 3200.0)
 RAMP_SECONDS = 6.0
 SUSTAINED_DELIVERY = 0.99
 SUSTAINED_MISSED = 0.05
@@ -179,6 +179,8 @@ class RunResult:
     receive_times: list[float] = field(default_factory=list)
     load: tuple[float, float] = (math.nan, math.nan)
     """1-minute load average of the machine at the start and the end."""
+    loads: list[float] = field(default_factory=list)
+    """1-minute load average, sampled with the RSS."""
     bad_commands: int = 0
     statuses: dict[int, int] = field(default_factory=dict)
 
@@ -296,6 +298,7 @@ class Driver:
                 self._publish_one(flight, result, now - start)
             if now >= next_sample:
                 result.rss.append((now - start, proc_stats(self.pid).rss_kb))
+                result.loads.append(os.getloadavg()[0])
                 next_sample += sample_period
             self.executor.spin_once(timeout_sec=0.0)
             ahead = start + result.sent / rate - time.perf_counter()
@@ -430,7 +433,8 @@ def summary_lines(ramp_results: list[RunResult], soak: RunResult, command: str) 
         f"| largest command gap | {1e3 * float(np.max(gaps)):.1f} ms (period {1e3 / COMMAND_RATE:.0f} ms) | |",
         f"| non-finite or out-of-limit commands | {soak.bad_commands} | 0 |",
         f"| command statuses | {dict(sorted(soak.statuses.items()))} | |",
-        f"| machine load average (1 min) at start -> end | {soak.load[0]:.2f} -> {soak.load[1]:.2f} | |",
+        f"| machine load average (1 min) at start -> end (max) | {soak.load[0]:.2f} -> {soak.load[1]:.2f} "
+        f"({max(soak.loads, default=math.nan):.2f}) | |",
         "",
         f"Result: **{'PASS' if verdict(soak) else 'FAIL'}**.",
         "",
