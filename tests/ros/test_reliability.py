@@ -877,17 +877,15 @@ def test_lifecycle_cycles_do_not_leak(spawn_ros, ros_node):
 
 # --- short soak ---------------------------------------------------------------------------
 
-SOAK_MESSAGES, SOAK_RATE = 5000, 150.0
-"""5,000 states at 150 Hz (33 s): 7.5 times the command rate, 150 times the replan rate; between
-the highest rate bench/soak.py found sustained on this loaded 2-core machine (100 Hz: >= 99 %
-delivered) and the first one it did not (200 Hz: 96.7 %); see docs/soak.md."""
+SOAK_MESSAGES, SOAK_RATE = 5000, 500.0
+"""5,000 states at 500 Hz (10 s): 25 times the command rate, 500 times the replan rate. bench/soak.py
+found 800 Hz sustained (100 % received) on this 2-core machine and 1600 Hz not (98.8 %); see
+docs/soak.md. (With rclpy's MultiThreadedExecutor the node sustained only ~100 Hz.)"""
 SOAK_RSS_GROWTH = 0.05
-SOAK_MISSED = 0.05
-SOAK_MAX_GAP = 1.0
-"""Missed command periods (gap > 1.5 periods) <= 5 % of the periods, no gap of 1 s or more: a guard
-against a timer that stalls or stops. Measured 0.2-3 % on this shared 2-core machine (load
-2-5), missed in the node's timer while a plan is computed (with replanning off: <= 0.5 %);
-docs/soak.md holds the long soak to its 2 % bound."""
+SOAK_MISSED = 0.02
+SOAK_MAX_GAP = 0.25
+"""Missed command periods (gap > 1.5 periods) <= 2 % of the periods and no gap of 5 periods or more
+(measured: none missed; before the executor fix 3-30 % and gaps up to 2.5 s)."""
 
 
 def test_short_soak(spawn_ros, ros_node):
@@ -903,8 +901,8 @@ def test_short_soak(spawn_ros, ros_node):
           f"{result.expected_periods}, max gap {1e3 * np.max(result.gaps):.0f} ms, statuses {result.statuses}")
     process.check_alive()
     assert result.sent == SOAK_MESSAGES and result.achieved_rate >= 0.95 * SOAK_RATE
-    assert result.delivery >= 0.95
+    assert result.delivery >= 0.98
     assert growth < SOAK_RSS_GROWTH
     assert result.missed <= SOAK_MISSED * result.expected_periods and np.max(result.gaps) < SOAK_MAX_GAP
     assert result.bad_commands == 0 and result.statuses.get(OK, 0) >= 0.8 * len(result.command_stamps)
-    assert time.monotonic() - t_start < 60.0
+    assert time.monotonic() - t_start < 75.0
