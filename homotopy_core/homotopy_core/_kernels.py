@@ -1,17 +1,11 @@
-"""Compiled (numba) kernels of the structured linear solve.
+"""Compiled (numba) kernels of the approach solve: residual, costate estimate, continuation.
 
-Why compiled: one solve of the reduced banded system has ~30 k flops, but LAPACK's
-``gbtrs`` spends most of its time in per-row BLAS calls (measured ~35 us per solve with
-three right-hand sides at N = 100), and the seed's fixed-cost homotopy needs 82 solves.
-These kernels do the fill, the banded LU with partial pivoting, the Schur complement of
-the constant costates and the recovery of (x, y) in a single call with no allocation.
-Compilation happens once per machine (``cache=True``); :func:`homotopy_core.warm_up`
-triggers it before the first real solve. The kernels release the GIL (``nogil=True``),
-so a planning thread does not hold up the other threads of a ROS node.
-
-Band storage is LAPACK's, transposed so that each column's band is contiguous:
-``A[i, j]`` lives at ``ab[j, kl + ku + i - j]`` (LAPACK: ``ab[kl + ku + i - j, j]``), with
-``kl`` extra entries for the fill-in of row interchanges.
+The whole fixed-cost homotopy (seed Eq. 15: RK4 over alpha, then Newton) runs in one
+compiled call, :func:`homotopy`, so no Python runs between its 4 * steps + newton_steps
+linear solves (:func:`homotopy_core._linear.linear_solve`). Compilation happens once per
+machine (``cache=True``); :func:`homotopy_core.warm_up` triggers it before the first real
+solve. The kernels release the GIL (``nogil=True``), so a planning thread does not hold up
+the other threads of a ROS node.
 """
 
 from __future__ import annotations
@@ -19,224 +13,47 @@ from __future__ import annotations
 import numba
 import numpy as np
 
-from .layout import KAPPA as _KAPPA
-from .layout import LAM1 as _LAM1
-from .layout import LAM2 as _LAM2
-from .layout import N_BC as _N_BC
-from .layout import NODE_VARS as _NODE_VARS
-from .layout import PSI as _PSI
-from .layout import X as _X
-from .layout import Y as _Y
+from ._band import band_lu, band_lu_solve
+from ._linear import BAND, SCHUR_RCOND, SINGULAR_BAND, SINGULAR_SCHUR, SOLVED, linear_solve
+from .layout import KAPPA, LAM1, LAM2, N_BC, N_GLOBAL, NODE_VARS, PSI, X, Y
 
-BAND = 3
-"""Lower and upper bandwidth of the reduced (kappa, psi, lam1, lam2) system."""
-LDAB = 3 * BAND + 1
-"""Rows of the band storage (kl extra rows for pivoting fill-in)."""
-_KV = 2 * BAND  # row of the diagonal in band storage (kl + ku)
-SCHUR_RCOND = 1e-13
-"""Relative size below which the 2 x 2 Schur complement is treated as singular."""
+NON_FINITE = 3
+"""Return code of :func:`homotopy` for a non-finite iterate (the others: _linear's codes)."""
 
 
 @numba.njit(cache=True, nogil=True)
-def band_lu(ab: np.ndarray, kl: int, ku: int, piv: np.ndarray) -> int:
-    """In-place banded LU with partial pivoting (LAPACK dgbtf2). Returns 0 or 1 + column."""
-    n = ab.shape[0]
-    kv = kl + ku
-    ju = 0
-    for j in range(n):
-        km = min(kl, n - 1 - j)
-        col = ab[j]
-        jp = 0
-        big = abs(col[kv])
-        for r in range(1, km + 1):
-            if abs(col[kv + r]) > big:
-                big = abs(col[kv + r])
-                jp = r
-        piv[j] = j + jp
-        if big == 0.0 or not np.isfinite(big):
-            return j + 1
-        ju = max(ju, min(j + ku + jp, n - 1))
-        if jp != 0:
-            for c in range(j, ju + 1):
-                t = ab[c, kv + jp + j - c]
-                ab[c, kv + jp + j - c] = ab[c, kv + j - c]
-                ab[c, kv + j - c] = t
-        inv = 1.0 / col[kv]
-        for r in range(1, km + 1):
-            col[kv + r] *= inv
-        for c in range(j + 1, ju + 1):
-            a_jc = ab[c, kv + j - c]
-            if a_jc != 0.0:
-                for r in range(1, km + 1):
-                    ab[c, kv + j + r - c] -= col[kv + r] * a_jc
-    return 0
+def residual(z, bc, h, f) -> None:  # noqa: ANN001 (numba signature)
+    """f(z) of :func:`homotopy_core.discretisation.residual`, compiled, into ``f``.
 
-
-@numba.njit(cache=True, nogil=True)
-def band_lu_solve(ab: np.ndarray, kl: int, ku: int, piv: np.ndarray, rhs: np.ndarray) -> None:
-    """Solve with the factors of :func:`band_lu` (LAPACK dgbtrs), rhs shape (n, nrhs), in place."""
-    n = ab.shape[0]
-    kv = kl + ku
-    nrhs = rhs.shape[1]
-    for j in range(n):
-        p = piv[j]
-        if p != j:
-            for q in range(nrhs):
-                t = rhs[p, q]
-                rhs[p, q] = rhs[j, q]
-                rhs[j, q] = t
-        for r in range(1, min(kl, n - 1 - j) + 1):
-            lv = ab[j, kv + r]
-            for q in range(nrhs):
-                rhs[j + r, q] -= lv * rhs[j, q]
-    for j in range(n - 1, -1, -1):
-        inv = 1.0 / ab[j, kv]
-        for q in range(nrhs):
-            rhs[j, q] *= inv
-        for i in range(max(0, j - kv), j):
-            uv = ab[j, kv + i - j]
-            for q in range(nrhs):
-                rhs[i, q] -= uv * rhs[j, q]
-
-
-@numba.njit(cache=True, nogil=True)
-def _put(ab: np.ndarray, i: int, j: int, v: float) -> None:
-    ab[j, _KV + i - j] = v
-
-
-@numba.njit(cache=True, nogil=True)
-def _fill(sin_psi, cos_psi, lam3, lam4, b, h, ab, rhs) -> None:  # noqa: ANN001 (numba signature)
-    """Band of the reduced (kappa, psi, lam1, lam2) system and its three right-hand sides."""
-    n = sin_psi.shape[0] - 1
-    m = 4 * (n + 1)
-    ab[:, :] = 0.0
-    rhs[:, :] = 0.0
-    hh = 0.5 * h
-    _put(ab, 0, 0, 1.0)
-    _put(ab, 1, 1, 1.0)
-    _put(ab, m - 2, m - 4, 1.0)
-    _put(ab, m - 1, m - 3, 1.0)
-    rhs[0, 0] = b[_KAPPA]
-    rhs[1, 0] = b[_PSI]
-    end = _N_BC + _NODE_VARS * n
-    rhs[m - 2, 0] = b[end + _KAPPA]
-    rhs[m - 1, 0] = b[end + _PSI]
-    for k in range(n):
-        r = 2 + 4 * k
-        c = 4 * k
-        ck = lam3 * cos_psi[k] + lam4 * sin_psi[k]
-        ck1 = lam3 * cos_psi[k + 1] + lam4 * sin_psi[k + 1]
-        # psi equation: psi_{k+1} - psi_k - h/2 (kappa_k + kappa_{k+1})
-        _put(ab, r, c + 1, -1.0)
-        _put(ab, r, c, -hh)
-        _put(ab, r, c + 5, 1.0)
-        _put(ab, r, c + 4, -hh)
-        # kappa equation: kappa_{k+1} - kappa_k + h/2 (lam1_k + lam1_{k+1})
-        _put(ab, r + 1, c, -1.0)
-        _put(ab, r + 1, c + 2, hh)
-        _put(ab, r + 1, c + 4, 1.0)
-        _put(ab, r + 1, c + 6, hh)
-        # lam2 equation: lam2_{k+1} - lam2_k - h/2 (s_k + s_{k+1}), s = lam3 sin - lam4 cos
-        _put(ab, r + 2, c + 3, -1.0)
-        _put(ab, r + 2, c + 1, -hh * ck)
-        _put(ab, r + 2, c + 7, 1.0)
-        _put(ab, r + 2, c + 5, -hh * ck1)
-        # lam1 equation: lam1_{k+1} - lam1_k + h/2 (lam2_k + lam2_{k+1})
-        _put(ab, r + 3, c + 2, -1.0)
-        _put(ab, r + 3, c + 3, hh)
-        _put(ab, r + 3, c + 6, 1.0)
-        _put(ab, r + 3, c + 7, hh)
-        f = _N_BC + _NODE_VARS * k
-        rhs[r, 0] = b[f + _PSI]
-        rhs[r + 1, 0] = b[f + _KAPPA]
-        rhs[r + 2, 0] = b[f + _LAM2]
-        rhs[r + 3, 0] = b[f + _LAM1]
-        rhs[r + 2, 1] = -hh * (sin_psi[k] + sin_psi[k + 1])
-        rhs[r + 2, 2] = hh * (cos_psi[k] + cos_psi[k + 1])
-
-
-@numba.njit(cache=True, nogil=True)
-def structured_solve(psi, lam3, lam4, b, h, ab, rhs, piv, out) -> int:  # noqa: ANN001
-    """Solve J(z) dz = b for the approach Jacobian; see discretisation's module docstring.
-
-    Parameters
-    ----------
-    psi : ndarray, shape (N + 1,)
-        Headings of z (the only node values the Jacobian depends on).
-    lam3, lam4 : float
-        Constant costates of z.
-    b : ndarray, shape (6 N + 8,)
-    h : float
-        Interval length rF / N.
-    ab, rhs, piv : ndarray
-        Work arrays, shapes (4 (N + 1), 10), (4 (N + 1), 3), (4 (N + 1),).
-    out : ndarray, shape (6 (N + 1) + 2,)
-        Receives dz.
-
-    Returns
-    -------
-    int
-        0 on success, 1 for a singular band, 2 for a singular Schur complement.
+    ``bc`` = (kappa0, psi0, x0, y0), shape (4,); z shape (6 (N + 1) + 2,), f (6 N + 8,).
     """
-    n = psi.shape[0] - 1
-    sin_psi = np.sin(psi)
-    cos_psi = np.cos(psi)
-    _fill(sin_psi, cos_psi, lam3, lam4, b, h, ab, rhs)
-    if band_lu(ab, BAND, BAND, piv) != 0:
-        return 1
-    band_lu_solve(ab, BAND, BAND, piv, rhs)
-    # Quadrature rows (x and y eliminated): C dw = d, C on the psi columns.
-    end = _N_BC + _NODE_VARS * n
-    dx = b[_X] - b[end + _X]
-    dy = b[_Y] - b[end + _Y]
+    n = (z.shape[0] - N_GLOBAL) // NODE_VARS - 1
+    lam3, lam4 = z[-2], z[-1]
+    hh = 0.5 * h
+    rate = np.empty((2, NODE_VARS))
+    _rates(z, 0, lam3, lam4, rate[0])
+    for v in range(N_BC):
+        f[v] = z[v] - bc[v]
     for k in range(n):
-        dx += b[_N_BC + _NODE_VARS * k + _X]
-        dy += b[_N_BC + _NODE_VARS * k + _Y]
-    cw0 = cw1 = 0.0
-    cy00 = cy01 = cy10 = cy11 = 0.0
-    for j in range(n + 1):
-        w = h if 0 < j < n else 0.5 * h
-        s = w * sin_psi[j]
-        c = -w * cos_psi[j]
-        row = 4 * j + 1
-        cw0 += s * rhs[row, 0]
-        cw1 += c * rhs[row, 0]
-        cy00 += s * rhs[row, 1]
-        cy01 += s * rhs[row, 2]
-        cy10 += c * rhs[row, 1]
-        cy11 += c * rhs[row, 2]
-    det = cy00 * cy11 - cy01 * cy10
-    scale = max(abs(cy00), abs(cy01), abs(cy10), abs(cy11))
-    if not abs(det) > SCHUR_RCOND * scale * scale:
-        return 2
-    g0 = cw0 - dx
-    g1 = cw1 - dy
-    dlam3 = (cy11 * g0 - cy01 * g1) / det
-    dlam4 = (cy00 * g1 - cy10 * g0) / det
-    _assemble(sin_psi, cos_psi, b, h, rhs, dlam3, dlam4, out)
-    return 0
+        _rates(z, k + 1, lam3, lam4, rate[(k + 1) % 2])
+        o, o1, r = NODE_VARS * k, NODE_VARS * (k + 1), N_BC + NODE_VARS * k
+        for v in range(NODE_VARS):
+            f[r + v] = z[o1 + v] - z[o + v] - hh * (rate[0, v] + rate[1, v])
+    for v in range(N_BC):
+        f[N_BC + NODE_VARS * n + v] = z[NODE_VARS * n + v]
 
 
 @numba.njit(cache=True, nogil=True)
-def _assemble(sin_psi, cos_psi, b, h, rhs, dlam3, dlam4, out) -> None:  # noqa: ANN001
-    """dz from the reduced solution; dx, dy by the cumulative trapezoidal sums."""
-    n = sin_psi.shape[0] - 1
-    hh = 0.5 * h
-    for j in range(n + 1):
-        o = _NODE_VARS * j
-        for v, col in ((_KAPPA, 0), (_PSI, 1), (_LAM1, 2), (_LAM2, 3)):
-            row = 4 * j + col
-            out[o + v] = rhs[row, 0] - rhs[row, 1] * dlam3 - rhs[row, 2] * dlam4
-    out[_X] = b[_X]
-    out[_Y] = b[_Y]
-    for k in range(n):
-        o, o1 = _NODE_VARS * k, _NODE_VARS * (k + 1)
-        dp0, dp1 = out[o + _PSI], out[o1 + _PSI]
-        f = _N_BC + _NODE_VARS * k
-        out[o1 + _X] = out[o + _X] + b[f + _X] - hh * (sin_psi[k] * dp0 + sin_psi[k + 1] * dp1)
-        out[o1 + _Y] = out[o + _Y] + b[f + _Y] + hh * (cos_psi[k] * dp0 + cos_psi[k + 1] * dp1)
-    out[_NODE_VARS * (n + 1)] = dlam3
-    out[_NODE_VARS * (n + 1) + 1] = dlam4
+def _rates(z, j, lam3, lam4, out) -> None:  # noqa: ANN001
+    """Right-hand sides of the six node ODEs at node j (discretisation's docstring)."""
+    o = NODE_VARS * j
+    s, c = np.sin(z[o + PSI]), np.cos(z[o + PSI])
+    out[KAPPA] = -z[o + LAM1]
+    out[PSI] = z[o + KAPPA]
+    out[X] = c
+    out[Y] = s
+    out[LAM1] = -z[o + LAM2]
+    out[LAM2] = lam3 * s - lam4 * c
 
 
 @numba.njit(cache=True, nogil=True)
@@ -267,7 +84,7 @@ def costate_least_squares(psi, kappa, h, ab, rhs, piv, out) -> int:  # noqa: ANN
     Returns
     -------
     int
-        0 on success, 1 for a singular band, 2 for a singular Schur complement.
+        SOLVED, SINGULAR_BAND or SINGULAR_SCHUR (see :mod:`homotopy_core._linear`).
     """
     n = psi.shape[0] - 1
     ab[:, :] = 0.0
@@ -290,7 +107,7 @@ def costate_least_squares(psi, kappa, h, ab, rhs, piv, out) -> int:  # noqa: ANN
             for j in range(6):
                 v = g[0, i] * g[0, j] + g[1, i] * g[1, j] + g[2, i] * g[2, j]
                 if i < 4 and j < 4:
-                    ab[base + j, _KV + i - j] += v
+                    ab[base + j, 2 * BAND + i - j] += v
                 elif i < 4:
                     m_ag[base + i, j - 4] += v
                 elif j >= 4:
@@ -301,7 +118,7 @@ def costate_least_squares(psi, kappa, h, ab, rhs, piv, out) -> int:  # noqa: ANN
                 r_g[i - 4] -= g[0, i] * q
     rhs[:, 1:] = m_ag
     if band_lu(ab, BAND, BAND, piv) != 0:
-        return 1
+        return SINGULAR_BAND
     band_lu_solve(ab, BAND, BAND, piv, rhs)
     s00, s01, s10, s11 = m_gg[0, 0], m_gg[0, 1], m_gg[1, 0], m_gg[1, 1]
     t0, t1 = r_g[0], r_g[1]
@@ -316,46 +133,74 @@ def costate_least_squares(psi, kappa, h, ab, rhs, piv, out) -> int:  # noqa: ANN
     det = s00 * s11 - s01 * s10
     scale = max(abs(s00), abs(s01), abs(s10), abs(s11))
     if not abs(det) > SCHUR_RCOND * scale * scale:
-        return 2
+        return SINGULAR_SCHUR
     g0 = (s11 * t0 - s01 * t1) / det
     g1 = (s00 * t1 - s10 * t0) / det
     for i in range(m):
         out[i] = rhs[i, 0] - rhs[i, 1] * g0 - rhs[i, 2] * g1
     out[m] = g0
     out[m + 1] = g1
-    return 0
+    return SOLVED
 
 
 @numba.njit(cache=True, nogil=True)
-def rk4_continuation(z, minus_f0, h, steps, ab, rhs, piv, history) -> tuple:  # noqa: ANN001
-    """The seed's Eq. 15 by fixed-step RK4 in one compiled call: dz/dalpha = J(z)^-1 (-f0).
+def homotopy(z, bc, h, steps, newton_steps, work, history, f) -> tuple:  # noqa: ANN001
+    """The seed's Eq. 15 by fixed-step RK4, dz/dalpha = J(z)^-1 (-f(z0)), then Newton, in place.
 
-    The same scheme as :func:`homotopy_core.homotopy.rk4_step`, specialised to the
-    approach Jacobian so that no Python runs between the 4 * steps linear solves.
+    The same scheme as :func:`homotopy_core.homotopy.rk4_step`, specialised to the approach
+    Jacobian. J depends on z only through psi, lam3 and lam4, so the RK4 stage points are
+    formed for those alone.
 
     Parameters
     ----------
     z : ndarray, shape (6 (N + 1) + 2,)
         Initial iterate z0; overwritten with the result.
-    minus_f0 : ndarray, shape (6 N + 8,)
-        -f(z0), the constant right-hand side.
+    bc : ndarray, shape (4,)
+        (kappa0, psi0, x0, y0).
     h : float
-    steps : int
-    ab, rhs, piv : ndarray
-        Work arrays of :func:`structured_solve`.
+    steps, newton_steps : int
+    work : tuple
+        From :func:`homotopy_core._linear.workspace`.
     history : ndarray, shape (steps + 1, 2, N + 1) or (0, 2, N + 1)
         Receives the path (x, y) at every step when it has rows.
+    f : ndarray, shape (6 N + 8,)
+        Receives f at the returned z (also after a failure).
 
     Returns
     -------
-    (code, solves) : (int, int)
-        code 0 success, 1 / 2 singular (as structured_solve), 3 non-finite iterate;
-        solves = linear solves done.
+    (code, solves, fallbacks) : (int, int, int)
+        code SOLVED, SINGULAR_BAND, SINGULAR_SCHUR or NON_FINITE; linear solves done; of
+        them, solves that took the pivoted LU path.
     """
+    counts = np.zeros(2, dtype=np.int64)  # solves, fallbacks
+    code = _rk4(z, bc, h, steps, work, history, f, counts)
+    for _ in range(newton_steps if code == SOLVED else 0):
+        residual(z, bc, h, f)
+        code = _newton_step(z, f, h, work, counts)
+        if code != SOLVED:
+            break
+    residual(z, bc, h, f)
+    return code, counts[0], counts[1]
+
+
+@numba.njit(cache=True, nogil=True)
+def _solve_counted(psi, lam3, lam4, b, h, work, out, counts) -> int:  # noqa: ANN001
+    code, fell_back = linear_solve(psi, lam3, lam4, b, h, work, out)
+    counts[0] += 1
+    counts[1] += fell_back
+    return code
+
+
+@numba.njit(cache=True, nogil=True)
+def _rk4(z, bc, h, steps, work, history, f, counts) -> int:  # noqa: ANN001
+    """The RK4 part of :func:`homotopy`; f is used as scratch for -f(z0)."""
     n_unk = z.shape[0]
-    nodes = (n_unk - 2) // _NODE_VARS - 1
+    nodes = (n_unk - N_GLOBAL) // NODE_VARS - 1
+    residual(z, bc, h, f)
+    for j in range(f.shape[0]):
+        f[j] = -f[j]
     k = np.empty((4, n_unk))
-    zs = np.empty(n_unk)
+    zero = np.zeros(n_unk)
     psi = np.empty(nodes + 1)
     record = history.shape[0] > 0
     if record:
@@ -365,26 +210,48 @@ def rk4_continuation(z, minus_f0, h, steps, ab, rhs, piv, history) -> tuple:  # 
     for i in range(steps):
         for stage in range(4):
             c = weights[stage] * dalpha
-            for j in range(n_unk):
-                zs[j] = z[j] + c * k[stage - 1, j] if stage > 0 else z[j]
+            prev = k[stage - 1] if stage > 0 else zero
             for j in range(nodes + 1):
-                psi[j] = zs[_NODE_VARS * j + _PSI]
-            code = structured_solve(psi, zs[n_unk - 2], zs[n_unk - 1], minus_f0, h, ab, rhs, piv, k[stage])
-            if code != 0:
-                return code, 4 * i + stage
-        finite = True
+                psi[j] = z[NODE_VARS * j + PSI] + c * prev[NODE_VARS * j + PSI]
+            lam3 = z[n_unk - 2] + c * prev[n_unk - 2]
+            lam4 = z[n_unk - 1] + c * prev[n_unk - 1]
+            code = _solve_counted(psi, lam3, lam4, f, h, work, k[stage], counts)
+            if code != SOLVED:
+                return code
+        nan_test = 0.0  # z - z is 0 for a finite z, nan otherwise (branch-free)
         for j in range(n_unk):
             z[j] += dalpha / 6.0 * (k[0, j] + 2.0 * (k[1, j] + k[2, j]) + k[3, j])
-            finite = finite and np.isfinite(z[j])
-        if not finite:
-            return 3, 4 * (i + 1)
+            nan_test += z[j] - z[j]
+        if nan_test != 0.0:
+            return NON_FINITE
         if record:
             _store_path(z, nodes, history[i + 1])
-    return 0, 4 * steps
+    return SOLVED
+
+
+@numba.njit(cache=True, nogil=True)
+def _newton_step(z, f, h, work, counts) -> int:  # noqa: ANN001
+    """z += J(z)^-1 (-f), f = f(z) given (overwritten)."""
+    n_unk = z.shape[0]
+    nodes = (n_unk - N_GLOBAL) // NODE_VARS - 1
+    psi = np.empty(nodes + 1)
+    for j in range(nodes + 1):
+        psi[j] = z[NODE_VARS * j + PSI]
+    for j in range(f.shape[0]):
+        f[j] = -f[j]
+    dz = np.empty(n_unk)
+    code = _solve_counted(psi, z[n_unk - 2], z[n_unk - 1], f, h, work, dz, counts)
+    if code != SOLVED:
+        return code
+    nan_test = 0.0
+    for j in range(n_unk):
+        z[j] += dz[j]
+        nan_test += z[j] - z[j]
+    return SOLVED if nan_test == 0.0 else NON_FINITE
 
 
 @numba.njit(cache=True, nogil=True)
 def _store_path(z, nodes, out) -> None:  # noqa: ANN001
     for j in range(nodes + 1):
-        out[0, j] = z[_NODE_VARS * j + _X]
-        out[1, j] = z[_NODE_VARS * j + _Y]
+        out[0, j] = z[NODE_VARS * j + X]
+        out[1, j] = z[NODE_VARS * j + Y]

@@ -4,9 +4,8 @@ Pipeline (each step a short function below)::
 
     initial guess z0 (straight line, or a previous solution re-gridded)
       -> costates by least squares (Eq. 17) when the guess has none
-      -> f0 = f(z0)
-      -> RK4 over alpha in [0, 1] of dz/dalpha = -J(z)^-1 f0 (Eq. 15)
-      -> a fixed number of Newton corrections
+      -> f0 = f(z0), RK4 over alpha in [0, 1] of dz/dalpha = -J(z)^-1 f0 (Eq. 15)
+         and a fixed number of Newton corrections, in one compiled call
       -> ApproachResult (status, never an exception)
 """
 
@@ -18,7 +17,7 @@ from typing import NamedTuple
 import numpy as np
 
 from .costate import estimate_costates
-from .discretisation import NON_FINITE_CODE, StructuredSolver, residual, trapezoid_weights
+from .discretisation import Continuation, StructuredSolver, trapezoid_weights
 from .homotopy import HomotopyOptions, SingularSystemError
 from .layout import KAPPA, LAM1, LAM2, PSI, X, Y, n_unknowns, split
 from .problem import ApproachProblem
@@ -102,44 +101,23 @@ def regrid_guess(previous: ApproachResult, problem: ApproachProblem, length_scal
     return z
 
 
-def _continue(z0: np.ndarray, problem: ApproachProblem, options: HomotopyOptions, record: bool):
-    """RK4 homotopy (one compiled call) then Newton; returns (z, linear solves done, status, history)."""
-    solver = StructuredSolver(problem.nodes, problem.rf)
-    z = z0.copy()
-    history = np.empty((options.steps + 1 if record else 0, 2, problem.nodes + 1))
-    code, solves = solver.continuation(z, -residual(z0, problem), options.steps, history)
-    if code != 0:
-        status = SolveStatus.NON_FINITE if code == NON_FINITE_CODE else SolveStatus.SINGULAR_JACOBIAN
-        return z, solves, status, history if record else None
-    try:
-        for _ in range(options.newton_steps):
-            z = z + solver.solve(z, -residual(z, problem))
-            solves += 1
-    except SingularSystemError:
-        return z, solves, SolveStatus.SINGULAR_JACOBIAN, history if record else None
-    if not np.isfinite(z).all():
-        return z, solves, SolveStatus.NON_FINITE, history if record else None
-    return z, solves, SolveStatus.SUCCESS, history if record else None
-
-
 def _result(
     z: np.ndarray,
     problem: ApproachProblem,
     options: HomotopyOptions,
-    status: SolveStatus,
-    solves: int,
+    run: Continuation,
     costate_solves: int,
     history: np.ndarray | None,
 ) -> ApproachResult:
-    """Package z; a SUCCESS from the iteration is downgraded if f is above tolerance."""
+    """Package z; a SUCCESS of the iteration is downgraded if f is above tolerance."""
     n = problem.nodes
     zn, glob = split(z, n)
-    f = residual(z, problem)
+    f = run.f
     res_norm = float(np.max(np.abs(f))) if np.isfinite(f).all() else math.inf
+    status = run.status
     if status is SolveStatus.SUCCESS and not res_norm <= options.tol:
         status = SolveStatus.NOT_CONVERGED
     u = -zn[:, LAM1]
-    bc = np.concatenate((f[:4], f[-4:]))
     message = STATUS_MESSAGES[status]
     if status is SolveStatus.NOT_CONVERGED:
         message += f" (|f| = {res_norm:.3g} > tol = {options.tol:.3g})"
@@ -150,9 +128,10 @@ def _result(
         message=message,
         cost=float(0.5 * trapezoid_weights(n, problem.rf / n) @ (u * u)),
         residual_norm=res_norm,
-        bc_error=bc,
-        linear_solves=solves,
+        bc_error=np.concatenate((f[:4], f[-4:])),
+        linear_solves=run.linear_solves,
         costate_solves=costate_solves,
+        fallback_solves=run.fallback_solves,
         r=np.linspace(0.0, problem.rf, n + 1),
         kappa=zn[:, KAPPA].copy(),
         psi=zn[:, PSI].copy(),
@@ -178,6 +157,7 @@ def _failed(problem: ApproachProblem, status: SolveStatus, reason: str) -> Appro
         bc_error=np.full(8, np.nan),
         linear_solves=0,
         costate_solves=0,
+        fallback_solves=0,
         r=nan.copy(),
         kappa=nan.copy(),
         psi=nan.copy(),
@@ -234,8 +214,10 @@ def solve(
         costate_solves = 0
     if not np.isfinite(z0).all():
         return _failed(problem, SolveStatus.NON_FINITE, "non-finite initial guess")
-    z, solves, status, history = _continue(z0, problem, options, record)
-    return _result(z, problem, options, status, solves, costate_solves, history)
+    z = z0.copy()
+    history = np.empty((options.steps + 1 if record else 0, 2, problem.nodes + 1))
+    run = StructuredSolver(problem.nodes, problem.rf).homotopy(z, problem, options.steps, options.newton_steps, history)
+    return _result(z, problem, options, run, costate_solves, history if record else None)
 
 
 def solve_approach(

@@ -16,19 +16,26 @@ sparse Jacobian form above is kept as the reference the tests compare against.
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 
 from . import _kernels
+from ._band import band_rows
+from ._linear import BAND
 from .homotopy import SingularSystemError
 from .layout import KAPPA, LAM1, LAM2, N_GLOBAL, NODE_VARS, PSI, split
 from .problem import ApproachProblem
 
 
+@functools.lru_cache(maxsize=8)
 def costate_columns(nodes: int) -> np.ndarray:
-    """Indices in z of Lambda: lam1_k, lam2_k at every node, then lam3, lam4."""
+    """Indices in z of Lambda: lam1_k, lam2_k at every node, then lam3, lam4 (read-only, cached)."""
     node = NODE_VARS * np.arange(nodes + 1)[:, None] + np.array([LAM1, LAM2])
     glob = NODE_VARS * (nodes + 1) + np.arange(N_GLOBAL)
-    return np.concatenate((node.ravel(), glob))
+    cols = np.concatenate((node.ravel(), glob))
+    cols.flags.writeable = False
+    return cols
 
 
 def estimate_costates(z: np.ndarray, problem: ApproachProblem) -> np.ndarray:
@@ -57,7 +64,7 @@ def estimate_costates(z: np.ndarray, problem: ApproachProblem) -> np.ndarray:
         np.ascontiguousarray(zn[:, PSI]),
         np.ascontiguousarray(zn[:, KAPPA]),
         problem.rf / n,
-        np.empty((m, _kernels.LDAB)),
+        np.empty((m, band_rows(BAND, BAND))),
         np.empty((m, 3)),
         np.empty(m, dtype=np.int64),
         lam,

@@ -31,19 +31,28 @@ x and y appear only in their own quadrature equations and in the boundary condit
 so they are eliminated into two rows on psi (``sum_j w_j sin psi_j dpsi_j`` etc., w the
 trapezoidal weights) and recovered afterwards by a cumulative sum. What remains is a
 banded system of 4 (N + 1) unknowns (kappa, psi, lam1, lam2) with lower and upper
-bandwidth 3, bordered by the two constant costates and the two quadrature rows; it is
-solved by one LAPACK ``gbsv`` with three right-hand sides and a 2 x 2 Schur complement.
+bandwidth 3, bordered by the two constant costates and the two quadrature rows. It is
+solved by two-sided shooting (a sweep from each end, a 6 x 6 system in the middle), with
+the pivoted banded LU as the fallback when shooting would lose accuracy:
+:mod:`homotopy_core._linear`.
+
+:func:`residual` and :func:`jacobian` here are the readable numpy references; the solve
+itself runs the compiled residual of :mod:`homotopy_core._kernels`, which the tests
+compare with this one.
 """
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numpy as np
 import scipy.sparse as sp
 
-from . import _kernels
+from . import _kernels, _linear
 from .homotopy import SingularSystemError
 from .layout import KAPPA, LAM1, LAM2, N_BC, NODE_VARS, PSI, X, Y, n_equations, n_unknowns, split
 from .problem import ApproachProblem
+from .result import SolveStatus
 
 
 def trapezoid_weights(nodes: int, h: float) -> np.ndarray:
@@ -128,25 +137,23 @@ def jacobian(z: np.ndarray, problem: ApproachProblem) -> sp.csr_array:
     return coo.tocsr()
 
 
-NON_FINITE_CODE = 3
-"""Return code of :func:`homotopy_core._kernels.rk4_continuation` for a non-finite iterate."""
+def boundary_values(problem: ApproachProblem) -> np.ndarray:
+    """(kappa0, psi0, x0, y0) of the initial boundary conditions, shape (4,)."""
+    return np.array([problem.kappa0, problem.psi0, problem.x0, problem.y0])
 
 
 class StructuredSolver:
-    """Solves ``J(z) dz = b`` for the approach Jacobian in O(N) with fixed work.
+    """Solves ``J(z) dz = b`` for the approach Jacobian in O(N), and runs the whole homotopy.
 
-    Owns the work arrays (no allocation per solve); each :meth:`solve` is one banded LU
-    factorization done by :func:`homotopy_core._kernels.structured_solve`. See the module
-    docstring for the elimination.
+    Owns the work arrays (no allocation per solve). Each linear solve is one call of
+    :func:`homotopy_core._linear.linear_solve`: two-sided shooting, or the pivoted banded
+    LU when shooting would lose accuracy. See the module docstring for the elimination.
     """
 
     def __init__(self, nodes: int, rf: float) -> None:
         self.nodes = nodes
         self.h = rf / nodes
-        m = 4 * (nodes + 1)
-        self._ab = np.empty((m, _kernels.LDAB))
-        self._rhs = np.empty((m, 3))
-        self._piv = np.empty(m, dtype=np.int64)
+        self._work = _linear.workspace(nodes)
 
     def solve(self, z: np.ndarray, b: np.ndarray) -> np.ndarray:
         """Solve J(z) dz = b.
@@ -164,24 +171,55 @@ class StructuredSolver:
         Raises
         ------
         SingularSystemError
-            If the banded LU or the Schur complement is singular.
+            If J(z) is singular (decided by the pivoted LU).
         """
         zn, lam = split(z, self.nodes)
         out = np.empty(n_unknowns(self.nodes))
-        code = _kernels.structured_solve(
-            np.ascontiguousarray(zn[:, PSI]), lam[0], lam[1], b, self.h, self._ab, self._rhs, self._piv, out
+        code, _ = _linear.linear_solve(
+            np.ascontiguousarray(zn[:, PSI]),
+            lam[0],
+            lam[1],
+            np.ascontiguousarray(b, dtype=float),
+            self.h,
+            self._work,
+            out,
         )
-        if code == 1:
+        if code == _linear.SINGULAR_BAND:
             raise SingularSystemError("singular banded system")
-        if code == 2:
+        if code == _linear.SINGULAR_SCHUR:
             raise SingularSystemError("singular Schur complement of the constant costates")
         return out
 
-    def continuation(self, z: np.ndarray, minus_f0: np.ndarray, steps: int, history: np.ndarray) -> tuple[int, int]:
-        """RK4 over alpha in [0, 1] of dz/dalpha = J(z)^-1 (-f0), in place on z (seed Eq. 15).
+    def homotopy(
+        self, z: np.ndarray, problem: ApproachProblem, steps: int, newton_steps: int, history: np.ndarray
+    ) -> Continuation:
+        """RK4 over alpha in [0, 1] of dz/dalpha = -J(z)^-1 f(z0) (seed Eq. 15), then Newton; in place on z.
 
-        Returns (code, linear solves): code 0, 1 or 2 (singular, as :meth:`solve`) or
-        NON_FINITE_CODE. ``history`` (shape (steps + 1, 2, N + 1), or 0 rows for none)
-        receives the path at every step.
+        ``history`` (shape (steps + 1, 2, N + 1), or 0 rows for none) receives the path at
+        every step. The status is SUCCESS, SINGULAR_JACOBIAN or NON_FINITE (the tolerance
+        on f is the caller's).
         """
-        return _kernels.rk4_continuation(z, minus_f0, self.h, steps, self._ab, self._rhs, self._piv, history)
+        f = np.empty(n_equations(self.nodes))
+        code, solves, fallbacks = _kernels.homotopy(
+            z, boundary_values(problem), self.h, steps, newton_steps, self._work, history, f
+        )
+        return Continuation(_STATUS_OF_CODE[code], int(solves), int(fallbacks), f)
+
+
+class Continuation(NamedTuple):
+    """Outcome of :meth:`StructuredSolver.homotopy`."""
+
+    status: SolveStatus
+    linear_solves: int
+    fallback_solves: int
+    """Linear solves that took the pivoted banded LU instead of shooting."""
+    f: np.ndarray
+    """f at the returned iterate, shape (6 N + 8,)."""
+
+
+_STATUS_OF_CODE = {
+    _linear.SOLVED: SolveStatus.SUCCESS,
+    _linear.SINGULAR_BAND: SolveStatus.SINGULAR_JACOBIAN,
+    _linear.SINGULAR_SCHUR: SolveStatus.SINGULAR_JACOBIAN,
+    _kernels.NON_FINITE: SolveStatus.NON_FINITE,
+}

@@ -65,6 +65,9 @@ class ApproachResult:
         Jacobian factorizations used; fixed by the options alone.
     costate_solves : int
         Least-squares solves of the costate estimate (seed Eq. 17): 1 on a cold start.
+    fallback_solves : int
+        Of ``linear_solves``, those that took the pivoted banded LU instead of the faster
+        shooting (very large costates; see :mod:`homotopy_core._linear`).
     r, kappa, psi, x, y, u : ndarray, shape (nodes + 1,)
         Downrange, curvature, heading, position and curvature rate.
     lam : ndarray, shape (nodes + 1, 4)
@@ -83,6 +86,7 @@ class ApproachResult:
     bc_error: np.ndarray
     linear_solves: int
     costate_solves: int
+    fallback_solves: int
     r: np.ndarray
     kappa: np.ndarray
     psi: np.ndarray

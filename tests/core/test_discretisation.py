@@ -3,8 +3,9 @@
 Every fast kernel is checked against a slow, obviously-correct reference:
 
 * ``jacobian`` (sparse) against central finite differences of ``residual``;
-* ``StructuredSolver.solve`` (numba, block elimination) against ``scipy.sparse.linalg.spsolve``
-  of the sparse Jacobian;
+* the compiled residual (``_kernels.residual``) against the numpy ``residual``;
+* ``StructuredSolver.solve`` (numba: shooting, or the pivoted banded LU) and each of its two
+  paths on its own against ``scipy.sparse.linalg.spsolve`` of the sparse Jacobian;
 * ``estimate_costates`` (numba normal equations) against a dense ``numpy.linalg.lstsq`` on the
   costate columns P of the dense Jacobian, with q = f(X, Lambda = 0) (seed Eq. 16-17).
 """
@@ -17,9 +18,12 @@ import numpy as np
 import pytest
 import scipy.sparse.linalg as spla
 from homotopy_core.costate import costate_columns, estimate_costates
-from homotopy_core.discretisation import StructuredSolver, jacobian, residual, trapezoid_weights
+from homotopy_core.discretisation import StructuredSolver, boundary_values, jacobian, residual, trapezoid_weights
+from homotopy_core.homotopy import SingularSystemError
 from homotopy_core.layout import KAPPA, LAM1, LAM2, N_GLOBAL, NODE_VARS, PSI, X, Y, n_equations, n_unknowns, split
 from homotopy_core.problem import ApproachProblem
+
+from homotopy_core import _kernels, _linear
 
 NODES = (4, 7, 25, 100)
 
@@ -101,8 +105,9 @@ def _relative_error(a: np.ndarray, b: np.ndarray) -> float:
 @pytest.mark.parametrize("nodes", NODES)
 @pytest.mark.parametrize("lam_scale", [1.0, 1e3])
 def test_structured_solve_matches_sparse_lu(nodes, lam_scale):
-    """Both are backward-stable LU solves, so they agree to ~cond(J) eps; cond(J) is 1e5-1e7
-    here (measured), so the agreement should be 1e-9 or better (measured 1e-15 to 2e-13)."""
+    """The solve (here shooting: the growth stays below the limit) and spsolve agree to
+    ~cond(J) eps x growth; cond(J) is 1e5-1e7 here (measured), so the agreement should be
+    1e-9 or better (measured 1e-15 to 2e-13)."""
     rng = np.random.default_rng(2000 + nodes)
     problem = _problem(nodes)
     solver = StructuredSolver(nodes, problem.rf)
@@ -144,6 +149,106 @@ def test_structured_solve_with_large_values(nodes):
     ref = spla.spsolve(jac.tocsc(), b)
     got = StructuredSolver(nodes, problem.rf).solve(z, b)
     assert _relative_error(got, ref) <= 1e-8
+
+
+@pytest.mark.parametrize("nodes", NODES)
+def test_compiled_residual_matches_numpy_reference(nodes):
+    rng = np.random.default_rng(500 + nodes)
+    problem = ApproachProblem(-0.7, 0.4, -2.0, 1.8, nodes, kappa0=0.6)
+    for lam_scale in (1.0, 1e3):
+        z = _random_z(rng, nodes, lam_scale)
+        f = np.empty(n_equations(nodes))
+        _kernels.residual(z, boundary_values(problem), problem.rf / nodes, f)
+        ref = residual(z, problem)
+        np.testing.assert_allclose(f, ref, rtol=0.0, atol=1e-13 * max(1.0, np.abs(ref).max()))
+
+
+def _paths(z: np.ndarray, b: np.ndarray, nodes: int, h: float) -> tuple[np.ndarray | None, np.ndarray, float]:
+    """(shooting answer or None if rejected, pivoted LU answer, growth of the shooting sweeps)."""
+    zn, lam = split(z, nodes)
+    psi = np.ascontiguousarray(zn[:, PSI])
+    sin, cos = np.sin(psi), np.cos(psi)
+    sweep, _, ab, rhs, piv = _linear.workspace(nodes)
+    q = np.zeros((2, 2, _linear.NC))
+    growth = max(
+        _linear._sweep(sin, cos, lam[0], lam[1], b, h, fwd, sweep[i], q[i]) for i, fwd in enumerate((True, False))
+    )
+    shot = np.empty_like(z)
+    ok = _linear.shooting_solve(sin, cos, lam[0], lam[1], b, h, sweep, shot)
+    lu = np.empty_like(z)
+    assert _linear.band_solve(sin, cos, lam[0], lam[1], b, h, ab, rhs, piv, lu) == _linear.SOLVED
+    return (shot if ok else None), lu, growth
+
+
+@pytest.mark.parametrize("nodes", NODES)
+def test_shooting_and_pivoted_lu_each_match_sparse_lu(nodes):
+    """Both paths of the solve on their own, at costates where shooting is accepted. Measured:
+    shooting <= 4e-12 relative to spsolve with growth up to 6e5 (lam up to 1e5); the LU as
+    in test_structured_solve_matches_sparse_lu."""
+    rng = np.random.default_rng(8000 + nodes)
+    problem = _problem(nodes)
+    for lam_scale in (1.0, 1e2, 1e3):
+        z = _random_z(rng, nodes, lam_scale)
+        b = rng.normal(size=n_equations(nodes))
+        ref = spla.spsolve(jacobian(z, problem).tocsc(), b)
+        shot, lu, growth = _paths(z, b, nodes, problem.rf / nodes)
+        assert growth < _linear.SHOOTING_GROWTH_LIMIT
+        assert shot is not None
+        assert _relative_error(shot, ref) <= 1e-10
+        assert _relative_error(lu, ref) <= 1e-9
+
+
+def test_shooting_error_stays_below_its_growth_bound():
+    """The fallback rule's premise: shooting's relative error is <= ~1e-15 x growth (plus
+    rounding), so growth <= SHOOTING_GROWTH_LIMIT keeps it <= 1e-9. Costates from 1 to 1e5
+    sweep the growth from 1 to ~1e7; every accepted answer is checked, and large costates
+    at N = 100 must be rejected (measured growth 1e12 at lam ~ 1e6)."""
+    rng = np.random.default_rng(9)
+    nodes = 100
+    problem = _problem(nodes)
+    for lam_scale in (1.0, 1e1, 1e2, 1e3, 1e4, 1e5, 1e6):
+        z = _random_z(rng, nodes, lam_scale)
+        b = rng.normal(size=n_equations(nodes))
+        ref = spla.spsolve(jacobian(z, problem).tocsc(), b)
+        shot, _, growth = _paths(z, b, nodes, problem.rf / nodes)
+        assert (shot is None) == (growth > _linear.SHOOTING_GROWTH_LIMIT)
+        if shot is not None:
+            assert _relative_error(shot, ref) <= 1e-15 * growth + 1e-12
+    z = _random_z(rng, nodes)
+    z[-N_GLOBAL:] = (1e6, -7e5)
+    _, _, growth = _paths(z, rng.normal(size=n_equations(nodes)), nodes, problem.rf / nodes)
+    assert growth > _linear.SHOOTING_GROWTH_LIMIT
+
+
+def test_large_costates_take_the_pivoted_lu():
+    """The solve reports the path it took; beyond the growth limit it is the LU."""
+    rng = np.random.default_rng(11)
+    nodes = 100
+    problem = _problem(nodes)
+    work = _linear.workspace(nodes)
+    b = rng.normal(size=n_equations(nodes))
+    out = np.empty(n_unknowns(nodes))
+    for lam, expect_fallback in (((3.0, -2.0), False), ((1e6, -7e5), True)):
+        z = _random_z(rng, nodes)
+        z[-N_GLOBAL:] = lam
+        zn, glob = split(z, nodes)
+        code, fell_back = _linear.linear_solve(
+            np.ascontiguousarray(zn[:, PSI]), glob[0], glob[1], b, problem.rf / nodes, work, out
+        )
+        assert code == _linear.SOLVED
+        assert fell_back == expect_fallback
+
+
+def test_singular_jacobian_is_reported_not_solved():
+    """psi = 0 at every node (a straight line on the centreline): the x-quadrature row and
+    the lam3 column vanish. Shooting gives way to the LU, which reports the singularity."""
+    nodes = 25
+    problem = _problem(nodes)
+    z = _random_z(np.random.default_rng(12), nodes)
+    zn, _ = split(z, nodes)
+    zn[:, PSI] = 0.0
+    with pytest.raises(SingularSystemError):
+        StructuredSolver(nodes, problem.rf).solve(z, np.ones(n_equations(nodes)))
 
 
 def test_structured_solver_reuse_gives_the_same_answer():

@@ -1,0 +1,418 @@
+"""Compiled solve of the approach Jacobian system ``J(z) dz = b`` (see discretisation).
+
+x and y are eliminated first (discretisation's docstring): they leave two quadrature rows
+on psi and are recovered afterwards by cumulative sums. What remains are the node values
+w_k = (kappa_k, psi_k, lam1_k, lam2_k), k = 0..N, and g = (lam3, lam4). The four
+trapezoidal rows of interval k tie neighbouring nodes::
+
+    B_k w_{k+1} = A_k w_k + e_k g + b_k,     A_k = I + h/2 M_k,   B_k = I - h/2 M_{k+1}
+
+with M the linearised right-hand side (kappa' = -lam1, psi' = kappa, lam1' = -lam2,
+lam2' = c psi + (sin psi, -cos psi) g, c = lam3 cos psi + lam4 sin psi). M is a
+four-cycle, so B_k is inverted in closed form: 14 flops and one division by
+``1 - (h/2)**4 c_{k+1}``.
+
+**Two-sided shooting** (the fast path). Both ends know (kappa, psi); the unknowns left are
+u = (lam1_0, lam2_0, lam1_N, lam2_N, lam3, lam4). A forward sweep carries NC = 5 columns
+from node 0 to the middle node m = N // 2 - the particular solution (b, u = 0) and the
+responses to a unit lam1_0, lam2_0, lam3, lam4 - and a backward sweep the same from node
+N, so that every node value is affine in u::
+
+    k = 0..m:   w_k = W_k [1, lam1_0, lam2_0, lam3, lam4]^T      (W_k: 4 x 5)
+    k = m..N:   w_k = V_k [1, lam1_N, lam2_N, lam3, lam4]^T      (V_k: 4 x 5)
+
+The sweeps accumulate the quadrature rows q (2 x 5 per side) as they go, and u solves a
+6 x 6 system: the sweeps agree at node m (4 rows), x and y close (2 rows)::
+
+         lam1_0   lam2_0   lam1_N   lam2_N   lam3, lam4
+       [ W_m[:, 1:3]       -V_m[:, 1:3]      W_m[:, 3:] - V_m[:, 3:] ]  u = V_m[:, 0] - W_m[:, 0]
+       [ qW[:, 1:3]         qV[:, 1:3]       qW[:, 3:] + qV[:, 3:]   ]      d - qW[:, 0] - qV[:, 0]
+
+That is ~5 x 22 flops per node, no pivoting across nodes and no fill-in.
+
+**Fallback.** Shooting amplifies rounding by the growth of the unit responses over half
+the path (about exp(|c|**0.25 rF / 2)); measured against a sparse LU, the relative error
+stays below 1e-15 x growth + 1e-12 (tests/core/test_discretisation.py).
+When the growth exceeds SHOOTING_GROWTH_LIMIT, or the 6 x 6 system is singular, the same
+system is solved by the pivoted banded LU of the reduced unknowns (bandwidth 3 + 3, three
+right-hand sides, a 2 x 2 Schur complement for lam3, lam4), which also decides whether J is
+singular. Approach costates of real cases (|lam| <= 1e4) stay far below the limit.
+"""
+
+from __future__ import annotations
+
+import numba
+import numpy as np
+
+from ._band import band_lu, band_lu_solve, band_rows, put
+from .layout import KAPPA, LAM1, LAM2, N_BC, NODE_VARS, PSI, X, Y
+
+NC = 5
+"""Columns carried by a sweep: particular solution, unit lam1, lam2 at its end, unit lam3, lam4."""
+SHOOTING_GROWTH_LIMIT = 1e6
+"""Largest growth of a unit response for which the shooting answer is kept (error ~1e-10)."""
+PIVOT_RCOND = 1e-13
+"""Pivot size (of the equilibrated 6 x 6 system) below which shooting gives way to the LU."""
+BAND = 3
+"""Lower and upper bandwidth of the reduced (kappa, psi, lam1, lam2) system of the LU path."""
+SCHUR_RCOND = 1e-13
+"""Relative size below which the LU path's 2 x 2 Schur complement is singular."""
+SOLVED, SINGULAR_BAND, SINGULAR_SCHUR = 0, 1, 2
+"""Return codes of :func:`linear_solve`."""
+_REDUCED = (KAPPA, PSI, LAM1, LAM2)
+"""Position in z's node block of the reduced unknowns, in w's order."""
+
+
+def workspace(nodes: int) -> tuple:
+    """Work arrays of :func:`linear_solve` for N = ``nodes`` (allocated once per solver).
+
+    Returns ``(sweep, trig, ab, rhs, piv)``: the two sweeps' columns, shape
+    (2, N - N // 2 + 1, 4, NC); sin and cos of psi, shape (2, N + 1); and the LU path's
+    band, right-hand sides and pivots, shapes (4 (N + 1), 10), (4 (N + 1), 3), (4 (N + 1),).
+    """
+    m = 4 * (nodes + 1)
+    return (
+        np.empty((2, nodes - nodes // 2 + 1, 4, NC)),
+        np.empty((2, nodes + 1)),
+        np.empty((m, band_rows(BAND, BAND))),
+        np.empty((m, 3)),
+        np.empty(m, dtype=np.int64),
+    )
+
+
+@numba.njit(cache=True, nogil=True)
+def linear_solve(psi, lam3, lam4, b, h, work, out) -> tuple:  # noqa: ANN001 (numba signature)
+    """Solve J(z) dz = b: shooting, or the pivoted LU when shooting would be inaccurate.
+
+    Parameters
+    ----------
+    psi : ndarray, shape (N + 1,)
+        Headings of z (with lam3, lam4 the only values J depends on).
+    lam3, lam4 : float
+        Constant costates of z.
+    b : ndarray, shape (6 N + 8,)
+    h : float
+        Interval length rF / N.
+    work : tuple
+        From :func:`workspace`.
+    out : ndarray, shape (6 (N + 1) + 2,)
+        Receives dz.
+
+    Returns
+    -------
+    (code, fell_back) : (int, bool)
+        SOLVED, SINGULAR_BAND or SINGULAR_SCHUR; whether the LU path was taken.
+    """
+    sweep, trig, ab, rhs, piv = work
+    for j in range(psi.shape[0]):
+        trig[0, j] = np.sin(psi[j])
+        trig[1, j] = np.cos(psi[j])
+    if shooting_solve(trig[0], trig[1], lam3, lam4, b, h, sweep, out):
+        return SOLVED, False
+    return band_solve(trig[0], trig[1], lam3, lam4, b, h, ab, rhs, piv, out), True
+
+
+@numba.njit(cache=True, nogil=True)
+def quadrature_rhs(b: np.ndarray, n: int) -> tuple:
+    """Right-hand sides (dx, dy) of the two quadrature rows left by eliminating x and y."""
+    end = N_BC + NODE_VARS * n
+    dx = b[X] - b[end + X]
+    dy = b[Y] - b[end + Y]
+    for k in range(n):
+        dx += b[N_BC + NODE_VARS * k + X]
+        dy += b[N_BC + NODE_VARS * k + Y]
+    return dx, dy
+
+
+@numba.njit(cache=True, nogil=True)
+def recover_xy(sin_psi, cos_psi, b, h, dlam3, dlam4, out) -> None:  # noqa: ANN001
+    """dx, dy of out by the cumulative trapezoidal sums on its dpsi; store dlam3, dlam4."""
+    n = sin_psi.shape[0] - 1
+    hh = 0.5 * h
+    out[X] = b[X]
+    out[Y] = b[Y]
+    for k in range(n):
+        o, o1 = NODE_VARS * k, NODE_VARS * (k + 1)
+        dp0, dp1 = out[o + PSI], out[o1 + PSI]
+        f = N_BC + NODE_VARS * k
+        out[o1 + X] = out[o + X] + b[f + X] - hh * (sin_psi[k] * dp0 + sin_psi[k + 1] * dp1)
+        out[o1 + Y] = out[o + Y] + b[f + Y] + hh * (cos_psi[k] * dp0 + cos_psi[k + 1] * dp1)
+    out[NODE_VARS * (n + 1)] = dlam3
+    out[NODE_VARS * (n + 1) + 1] = dlam4
+
+
+# --- shooting -------------------------------------------------------------------------------
+
+
+@numba.njit(cache=True, nogil=True)
+def shooting_solve(sin_psi, cos_psi, lam3, lam4, b, h, sweep, out) -> bool:  # noqa: ANN001
+    """The two-sided shooting of the module docstring; False if its answer is not to be trusted.
+
+    ``sweep`` has shape (2, N - N // 2 + 1, 4, NC); out, shape (6 (N + 1) + 2,), is written
+    only on success.
+    """
+    n = sin_psi.shape[0] - 1
+    m = n // 2
+    q = np.zeros((2, 2, NC))
+    growth = _sweep(sin_psi, cos_psi, lam3, lam4, b, h, True, sweep[0], q[0])
+    growth = max(growth, _sweep(sin_psi, cos_psi, lam3, lam4, b, h, False, sweep[1], q[1]))
+    if not growth <= SHOOTING_GROWTH_LIMIT:
+        return False
+    a = np.empty((6, 6))
+    u = np.empty(6)
+    _matching_system(sweep[0, m], sweep[1, n - m], q, quadrature_rhs(b, n), a, u)
+    if not _dense_solve(a, u):
+        return False
+    _combine(sweep[0], m + 1, u[0], u[1], u[4], u[5], 0, 1, out)
+    _combine(sweep[1], n - m, u[2], u[3], u[4], u[5], n, -1, out)
+    recover_xy(sin_psi, cos_psi, b, h, u[4], u[5], out)
+    return True
+
+
+@numba.njit(cache=True, nogil=True)
+def _sweep(sin_psi, cos_psi, lam3, lam4, b, h, forward, w, q) -> float:  # noqa: ANN001
+    """Carry the NC columns from an end node to node N // 2, accumulating the quadrature rows.
+
+    ``w[i]`` (4 x NC) receives the columns at the i-th node from the start (node i forward,
+    N - i backward); ``q`` (2 x NC) the rows ``sum_j w_j (sin, -cos) psi_j dpsi_j`` over the
+    nodes of this side (the backward sweep leaves out node N // 2, counted forward).
+    The backward recursion is the forward one with h -> -h and b -> -b.
+
+    Returns the largest |value| of the unit lam1, lam2 responses (inf or nan if a block
+    ``B_k`` is singular).
+    """
+    n = sin_psi.shape[0] - 1
+    d = 1.0 if forward else -1.0
+    node = 0 if forward else n
+    steps = n // 2 if forward else n - n // 2
+    hd = 0.5 * h * d
+    hd2 = hd * hd
+    w[0, :, :] = 0.0
+    start = 0 if forward else N_BC + NODE_VARS * n
+    w[0, 0, 0] = b[start + KAPPA]
+    w[0, 1, 0] = b[start + PSI]
+    w[0, 2, 1] = 1.0
+    w[0, 3, 2] = 1.0
+    e = np.zeros((4, NC))  # the b and g terms of each row, per column
+    weight = 0.5 * h
+    growth = 1.0
+    for c in range(NC):
+        q[0, c] = weight * sin_psi[node] * w[0, 1, c]
+        q[1, c] = -weight * cos_psi[node] * w[0, 1, c]
+    for i in range(steps):
+        nxt = node + (1 if forward else -1)
+        k = node if forward else nxt  # interval between node and nxt
+        f = N_BC + NODE_VARS * k
+        e[0, 0] = d * b[f + PSI]
+        e[1, 0] = d * b[f + KAPPA]
+        e[2, 0] = d * b[f + LAM2]
+        e[2, 3] = hd * (sin_psi[k] + sin_psi[k + 1])
+        e[2, 4] = -hd * (cos_psi[k] + cos_psi[k + 1])
+        e[3, 0] = d * b[f + LAM1]
+        c_from = hd * (lam3 * cos_psi[node] + lam4 * sin_psi[node])
+        c_to = hd * (lam3 * cos_psi[nxt] + lam4 * sin_psi[nxt])
+        inv = 1.0 / (1.0 - hd2 * hd * c_to)
+        weight = h if 0 < nxt < n else 0.5 * h
+        qs = weight * sin_psi[nxt] if (forward or nxt != n // 2) else 0.0
+        qc = -weight * cos_psi[nxt] if (forward or nxt != n // 2) else 0.0
+        _step(w[i], w[i + 1], e, hd, hd2, c_from, c_to, inv, qs, qc, q)
+        for v in range(4):
+            growth = max(growth, abs(w[i + 1, v, 1]), abs(w[i + 1, v, 2]))
+        if not np.isfinite(inv):
+            return np.inf
+        node = nxt
+    return growth
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def _step(src, dst, e, hd, hd2, c_from, c_to, inv, qs, qc, q) -> None:  # noqa: ANN001
+    """dst = B^-1 (A src + e) for every column (B, A of one interval, closed form); q += (qs, qc) psi."""
+    for c in range(NC):
+        kappa, psi, lam1, lam2 = src[0, c], src[1, c], src[2, c], src[3, c]
+        r1 = psi + hd * kappa + e[0, c]  # psi row
+        r2 = kappa - hd * lam1 + e[1, c]  # kappa row
+        r3 = lam2 + c_from * psi + e[2, c]  # lam2 row
+        r4 = lam1 - hd * lam2 + e[3, c]  # lam1 row
+        new_lam2 = (r3 + c_to * (r1 + hd * r2 - hd2 * r4)) * inv
+        new_lam1 = r4 - hd * new_lam2
+        new_kappa = r2 - hd * new_lam1
+        new_psi = r1 + hd * new_kappa
+        dst[0, c] = new_kappa
+        dst[1, c] = new_psi
+        dst[2, c] = new_lam1
+        dst[3, c] = new_lam2
+        q[0, c] += qs * new_psi
+        q[1, c] += qc * new_psi
+
+
+@numba.njit(cache=True, nogil=True)
+def _matching_system(wm, vm, q, dxy, a, u) -> None:  # noqa: ANN001
+    """The 6 x 6 system of the module docstring into (a, u), u the right-hand side."""
+    for v in range(4):
+        a[v, 0] = wm[v, 1]
+        a[v, 1] = wm[v, 2]
+        a[v, 2] = -vm[v, 1]
+        a[v, 3] = -vm[v, 2]
+        a[v, 4] = wm[v, 3] - vm[v, 3]
+        a[v, 5] = wm[v, 4] - vm[v, 4]
+        u[v] = vm[v, 0] - wm[v, 0]
+    for r in range(2):
+        a[4 + r, 0] = q[0, r, 1]
+        a[4 + r, 1] = q[0, r, 2]
+        a[4 + r, 2] = q[1, r, 1]
+        a[4 + r, 3] = q[1, r, 2]
+        a[4 + r, 4] = q[0, r, 3] + q[1, r, 3]
+        a[4 + r, 5] = q[0, r, 4] + q[1, r, 4]
+        u[4 + r] = dxy[r] - q[0, r, 0] - q[1, r, 0]
+
+
+@numba.njit(cache=True, nogil=True)
+def _dense_solve(a, u) -> bool:  # noqa: ANN001
+    """Solve a x = u in place (u <- x) by Gaussian elimination with partial pivoting.
+
+    Rows, then columns, are scaled to unit max-norm first, so that the pivot test is
+    independent of the units of the unknowns. False if a pivot is below PIVOT_RCOND or the
+    answer is not finite.
+    """
+    n = u.shape[0]
+    col_scale = np.empty(n)
+    for i in range(n):
+        s = 0.0
+        for c in range(n):
+            s = max(s, abs(a[i, c]))
+        if not s > 0.0:
+            return False
+        for c in range(n):
+            a[i, c] /= s
+        u[i] /= s
+    for c in range(n):
+        s = 0.0
+        for i in range(n):
+            s = max(s, abs(a[i, c]))
+        if not s > 0.0:
+            return False
+        col_scale[c] = s
+        for i in range(n):
+            a[i, c] /= s
+    for j in range(n):
+        p = j
+        for i in range(j + 1, n):
+            if abs(a[i, j]) > abs(a[p, j]):
+                p = i
+        if not abs(a[p, j]) > PIVOT_RCOND:
+            return False
+        if p != j:
+            for c in range(n):
+                a[j, c], a[p, c] = a[p, c], a[j, c]
+            u[j], u[p] = u[p], u[j]
+        for i in range(j + 1, n):
+            f = a[i, j] / a[j, j]
+            for c in range(j + 1, n):
+                a[i, c] -= f * a[j, c]
+            u[i] -= f * u[j]
+    for j in range(n - 1, -1, -1):
+        s = u[j]
+        for c in range(j + 1, n):
+            s -= a[j, c] * u[c]
+        u[j] = s / a[j, j]
+    for j in range(n):
+        u[j] /= col_scale[j]
+    return bool(np.all(np.isfinite(u)))
+
+
+@numba.njit(cache=True, nogil=True)
+def _combine(w, count, u1, u2, g3, g4, first, step, out) -> None:  # noqa: ANN001
+    """Node values of out from a sweep's columns: w_k = W_k [1, u1, u2, g3, g4] for ``count`` nodes."""
+    for i in range(count):
+        o = NODE_VARS * (first + step * i)
+        for v in range(4):
+            row = w[i, v]
+            out[o + _REDUCED[v]] = row[0] + u1 * row[1] + u2 * row[2] + g3 * row[3] + g4 * row[4]
+
+
+# --- pivoted banded LU (fallback) ----------------------------------------------------------
+
+
+@numba.njit(cache=True, nogil=True)
+def band_solve(sin_psi, cos_psi, lam3, lam4, b, h, ab, rhs, piv, out) -> int:  # noqa: ANN001
+    """Solve by the pivoted banded LU of the reduced system and the 2 x 2 Schur complement.
+
+    Work arrays ab, rhs, piv as in :func:`workspace`. Returns SOLVED, SINGULAR_BAND or
+    SINGULAR_SCHUR.
+    """
+    n = sin_psi.shape[0] - 1
+    _fill(sin_psi, cos_psi, lam3, lam4, b, h, ab, rhs)
+    if band_lu(ab, BAND, BAND, piv) != 0:
+        return SINGULAR_BAND
+    band_lu_solve(ab, BAND, BAND, piv, rhs)
+    dx, dy = quadrature_rhs(b, n)
+    cw0 = cw1 = 0.0
+    cy00 = cy01 = cy10 = cy11 = 0.0
+    for j in range(n + 1):  # quadrature rows C on the psi columns: C dw = d
+        w = h if 0 < j < n else 0.5 * h
+        s = w * sin_psi[j]
+        c = -w * cos_psi[j]
+        row = 4 * j + 1
+        cw0 += s * rhs[row, 0]
+        cw1 += c * rhs[row, 0]
+        cy00 += s * rhs[row, 1]
+        cy01 += s * rhs[row, 2]
+        cy10 += c * rhs[row, 1]
+        cy11 += c * rhs[row, 2]
+    det = cy00 * cy11 - cy01 * cy10
+    scale = max(abs(cy00), abs(cy01), abs(cy10), abs(cy11))
+    if not abs(det) > SCHUR_RCOND * scale * scale:
+        return SINGULAR_SCHUR
+    g0 = cw0 - dx
+    g1 = cw1 - dy
+    dlam3 = (cy11 * g0 - cy01 * g1) / det
+    dlam4 = (cy00 * g1 - cy10 * g0) / det
+    for j in range(n + 1):
+        for v in range(4):
+            row = 4 * j + v
+            out[NODE_VARS * j + _REDUCED[v]] = rhs[row, 0] - rhs[row, 1] * dlam3 - rhs[row, 2] * dlam4
+    recover_xy(sin_psi, cos_psi, b, h, dlam3, dlam4, out)
+    return SOLVED
+
+
+@numba.njit(cache=True, nogil=True)
+def _fill(sin_psi, cos_psi, lam3, lam4, b, h, ab, rhs) -> None:  # noqa: ANN001
+    """Band of the reduced system (rows: 2 initial conditions, 4 per interval, 2 final) and 3 rhs.
+
+    Row order per interval: psi, kappa, lam2, lam1 (each row's diagonal entry is the
+    variable it is named after at node k + 1), which keeps the band at 3 + 3.
+    """
+    n = sin_psi.shape[0] - 1
+    m = 4 * (n + 1)
+    ab[:, :] = 0.0
+    rhs[:, :] = 0.0
+    hh = 0.5 * h
+    put(ab, BAND, BAND, 0, 0, 1.0)
+    put(ab, BAND, BAND, 1, 1, 1.0)
+    put(ab, BAND, BAND, m - 2, m - 4, 1.0)
+    put(ab, BAND, BAND, m - 1, m - 3, 1.0)
+    rhs[0, 0] = b[KAPPA]
+    rhs[1, 0] = b[PSI]
+    end = N_BC + NODE_VARS * n
+    rhs[m - 2, 0] = b[end + KAPPA]
+    rhs[m - 1, 0] = b[end + PSI]
+    for k in range(n):
+        r = 2 + 4 * k
+        c = 4 * k
+        ck = lam3 * cos_psi[k] + lam4 * sin_psi[k]
+        ck1 = lam3 * cos_psi[k + 1] + lam4 * sin_psi[k + 1]
+        for col, v in ((c + 1, -1.0), (c, -hh), (c + 5, 1.0), (c + 4, -hh)):  # psi row
+            put(ab, BAND, BAND, r, col, v)
+        for col, v in ((c, -1.0), (c + 2, hh), (c + 4, 1.0), (c + 6, hh)):  # kappa row
+            put(ab, BAND, BAND, r + 1, col, v)
+        for col, v in ((c + 3, -1.0), (c + 1, -hh * ck), (c + 7, 1.0), (c + 5, -hh * ck1)):  # lam2 row
+            put(ab, BAND, BAND, r + 2, col, v)
+        for col, v in ((c + 2, -1.0), (c + 3, hh), (c + 6, 1.0), (c + 7, hh)):  # lam1 row
+            put(ab, BAND, BAND, r + 3, col, v)
+        f = N_BC + NODE_VARS * k
+        rhs[r, 0] = b[f + PSI]
+        rhs[r + 1, 0] = b[f + KAPPA]
+        rhs[r + 2, 0] = b[f + LAM2]
+        rhs[r + 3, 0] = b[f + LAM1]
+        rhs[r + 2, 1] = -hh * (sin_psi[k] + sin_psi[k + 1])
+        rhs[r + 2, 2] = hh * (cos_psi[k] + cos_psi[k + 1])
