@@ -17,7 +17,7 @@ from homotopy_core.costate import estimate_costates
 from homotopy_core.discretisation import StructuredSolver, residual
 from homotopy_core.layout import PSI, split
 
-from homotopy_core import ApproachProblem, _kernels, linear_solve_count, solve_approach
+from homotopy_core import ApproachProblem, _linear, linear_solve_count, solve_approach
 
 
 @dataclass
@@ -25,21 +25,23 @@ class Breakdown:
     """Median CPU seconds of one solve and of its parts (each part timed alone, in a loop)."""
 
     solve: float
-    kernel: float
-    """One ``_kernels.structured_solve`` call (fill + banded LU + Schur + assembly)."""
-    wrapper: float
-    """One ``StructuredSolver.solve`` (the kernel plus its Python wrapper)."""
-    residual: float
+    homotopy: float
+    """The one compiled call: f(z0), RK4 over alpha and Newton (all the linear solves)."""
+    linear_solve: float
+    """One ``_linear.linear_solve`` (called from compiled code: no dispatch cost)."""
     costate: float
+    """Straight-line guess and costate estimate (seed Eq. 17)."""
     linear_solves: int
-    residual_calls: int = 4
-    """f(z0), two Newton corrections and the final check."""
 
     @property
-    def python_per_stage(self) -> float:
-        """Time per linear solve not spent in the kernel, residuals or costate estimate."""
-        rest = self.solve - self.linear_solves * self.kernel - self.residual_calls * self.residual - self.costate
-        return rest / self.linear_solves
+    def python(self) -> float:
+        """The rest of a solve: checks, the wrapper, packaging the result (Python)."""
+        return self.solve - self.homotopy - self.costate
+
+    @property
+    def stage_overhead(self) -> float:
+        """Per linear solve, time of the compiled homotopy not spent in the solve itself."""
+        return self.homotopy / self.linear_solves - self.linear_solve
 
 
 def _per_call(fn: Callable[[], object], calls: int) -> float:
@@ -50,97 +52,103 @@ def _per_call(fn: Callable[[], object], calls: int) -> float:
     return (time.process_time() - t0) / calls
 
 
+@numba.njit(nogil=True)
+def _repeat_linear_solve(calls, psi, lam3, lam4, b, h, work, out) -> None:  # noqa: ANN001
+    for _ in range(calls):
+        _linear.linear_solve(psi, lam3, lam4, b, h, work, out)
+
+
+def _start(case: Case, nodes: int) -> tuple[ApproachProblem, np.ndarray, np.ndarray]:
+    """(problem, z0 with estimated costates, -f(z0)) at the straight-line start of ``case``."""
+    problem = ApproachProblem(case.x0, case.y0, case.psi0, case.rf, nodes)
+    z = estimate_costates(straight_line_guess(problem), problem)
+    return problem, z, -residual(z, problem)
+
+
 def breakdown(case: Case, nodes: int = 100, rounds: int = 200) -> Breakdown:
     """Time the solve and each of its parts at the straight-line start of ``case``.
 
     The parts are timed in interleaved rounds (one solve, then a block of each part) and
     the medians over rounds are reported, so that machine noise hits all parts alike.
     """
-    problem = ApproachProblem(case.x0, case.y0, case.psi0, case.rf, nodes)
-    z = estimate_costates(straight_line_guess(problem), problem)
-    b = -residual(z, problem)
+    problem, z0, b = _start(case, nodes)
     solver = StructuredSolver(nodes, case.rf)
-    zn, lam = split(z, nodes)
-    psi = np.ascontiguousarray(zn[:, PSI])
-    out = np.empty_like(z)
-    m = 4 * (nodes + 1)
-    ab, rhs, piv = np.empty((m, _kernels.LDAB)), np.empty((m, 3)), np.empty(m, dtype=np.int64)
-    h = case.rf / nodes
+    history = np.empty((0, 2, nodes + 1))
+    work, out = _linear.workspace(nodes), np.empty_like(z0)
+    psi, (lam3, lam4) = np.ascontiguousarray(split(z0, nodes)[0][:, PSI]), split(z0, nodes)[1]
     count = linear_solve_count()
     parts: dict[str, Callable[[], object]] = {
         "solve": lambda: solve_approach(case.x0, case.y0, case.psi0, case.rf, nodes=nodes),
-        "kernel": lambda: _kernels.structured_solve(psi, lam[0], lam[1], b, h, ab, rhs, piv, out),
-        "wrapper": lambda: solver.solve(z, b),
-        "residual": lambda: residual(z, problem),
+        "homotopy": lambda: solver.homotopy(z0.copy(), problem, 20, 2, history),
+        "linear_solve": lambda: _repeat_linear_solve(count, psi, lam3, lam4, b, solver.h, work, out),
         "costate": lambda: estimate_costates(straight_line_guess(problem), problem),
     }
-    blocks = {"solve": 1, "kernel": count, "wrapper": count, "residual": 4, "costate": 1}
     samples: dict[str, list[float]] = {name: [] for name in parts}
     for _ in range(rounds):
         for name, fn in parts.items():
-            samples[name].append(_per_call(fn, blocks[name]))
+            samples[name].append(_per_call(fn, 1))
     med = {name: float(np.median(v)) for name, v in samples.items()}
-    return Breakdown(med["solve"], med["kernel"], med["wrapper"], med["residual"], med["costate"], count)
+    return Breakdown(med["solve"], med["homotopy"], med["linear_solve"] / count, med["costate"], count)
 
 
 @numba.njit(nogil=True)
-def _noop(a, b, c, d, e, f, g, h, i) -> int:  # noqa: ANN001 (same argument types as structured_solve)
-    return 0
+def _repeat_parts(calls, part, psi, lam3, lam4, b, h, work, out) -> None:  # noqa: ANN001
+    """``calls`` times one piece of ``_linear.linear_solve`` (part 0..5), in compiled code."""
+    sweep, trig, ab, rhs, piv = work
+    n = psi.shape[0] - 1
+    m = n // 2
+    q = np.zeros((2, 2, _linear.NC))
+    a, u = np.empty((6, 6)), np.empty(6)
+    for _ in range(calls):
+        if part == 0:
+            _linear.linear_solve(psi, lam3, lam4, b, h, work, out)
+        elif part == 1:
+            for j in range(n + 1):
+                trig[0, j] = np.sin(psi[j])
+                trig[1, j] = np.cos(psi[j])
+        elif part == 2:
+            _linear._sweep(trig[0], trig[1], lam3, lam4, b, h, True, sweep[0], q[0])
+            _linear._sweep(trig[0], trig[1], lam3, lam4, b, h, False, sweep[1], q[1])
+        elif part == 3:
+            _linear._matching_system(sweep[0, m], sweep[1, n - m], q, _linear.quadrature_rhs(b, n), a, u)
+            _linear._dense_solve(a, u)
+        elif part == 4:
+            _linear._combine(sweep[0], m + 1, u[0], u[1], u[4], u[5], 0, 1, out)
+            _linear._combine(sweep[1], n - m, u[2], u[3], u[4], u[5], n, -1, out)
+            _linear.recover_xy(trig[0], trig[1], b, h, u[4], u[5], out)
+        else:
+            _linear.band_solve(trig[0], trig[1], lam3, lam4, b, h, ab, rhs, piv, out)
+
+
+KERNEL_PARTS = (
+    "whole linear_solve",
+    "sin, cos of psi",
+    "two shooting sweeps (5 columns each)",
+    "6 x 6 matching system and its solve",
+    "node values from the columns, x and y by cumulative sums",
+    "pivoted banded LU path instead (the fallback, for comparison)",
+)
 
 
 def kernel_parts(case: Case, nodes: int = 100, calls: int = 2000, rounds: int = 5) -> dict[str, float]:
-    """CPU seconds per call of the pieces of ``_kernels.structured_solve`` (each called alone).
+    """CPU seconds per call of the pieces of ``_linear.linear_solve``, each repeated in compiled code.
 
-    The in-place LU and triangular solves are re-run on fresh copies of their inputs; the
-    copy time is measured and subtracted. "dispatch" is a do-nothing compiled function with
-    the same arguments (the cost of calling into numba from Python), subtracted from each
-    piece called on its own; "rest" is what the whole kernel takes beyond the pieces.
+    "rest" is what the whole solve takes beyond its pieces (the fallback is not one of them).
     """
-    problem = ApproachProblem(case.x0, case.y0, case.psi0, case.rf, nodes)
-    z = estimate_costates(straight_line_guess(problem), problem)
-    b = -residual(z, problem)
-    zn, lam = split(z, nodes)
+    problem, z, b = _start(case, nodes)
+    zn, (lam3, lam4) = split(z, nodes)
     psi = np.ascontiguousarray(zn[:, PSI])
-    sin, cos, h, m = np.sin(psi), np.cos(psi), case.rf / nodes, 4 * (nodes + 1)
-    ab, rhs, piv, out = np.empty((m, _kernels.LDAB)), np.empty((m, 3)), np.empty(m, dtype=np.int64), np.empty_like(z)
-    _kernels._fill(sin, cos, lam[0], lam[1], b, h, ab, rhs)
-    ab0, rhs0 = ab.copy(), rhs.copy()
-    _kernels.band_lu(ab, _kernels.BAND, _kernels.BAND, piv)
-    factors = ab.copy()
+    work, out, h = _linear.workspace(nodes), np.empty_like(z), case.rf / nodes
+    _repeat_parts(1, 0, psi, lam3, lam4, b, h, work, out)  # compile; fills the work arrays
+    med = {}
+    for part, name in enumerate(KERNEL_PARTS):
 
-    def lu() -> None:
-        ab[:] = ab0
-        _kernels.band_lu(ab, _kernels.BAND, _kernels.BAND, piv)
+        def block(p: int = part) -> None:
+            _repeat_parts(calls, p, psi, lam3, lam4, b, h, work, out)
 
-    def triangular() -> None:
-        rhs[:] = rhs0
-        _kernels.band_lu_solve(factors, _kernels.BAND, _kernels.BAND, piv, rhs)
-
-    def copies() -> None:
-        ab[:] = ab0
-        rhs[:] = rhs0
-
-    parts: dict[str, Callable[[], object]] = {
-        "whole kernel": lambda: _kernels.structured_solve(psi, lam[0], lam[1], b, h, ab, rhs, piv, out),
-        "dispatch": lambda: _noop(psi, lam[0], lam[1], b, h, ab, rhs, piv, out),
-        "fill (band and 3 right-hand sides)": lambda: _kernels._fill(sin, cos, lam[0], lam[1], b, h, ab, rhs),
-        "banded LU with pivoting": lu,
-        "triangular solves, 3 right-hand sides": triangular,
-        "copies": copies,
-    }
-    _noop(psi, lam[0], lam[1], b, h, ab, rhs, piv, out)  # compile
-    med = {k: float(np.median([_per_call(fn, calls) for _ in range(rounds)])) for k, fn in parts.items()}
-    copy = med.pop("copies")
-    med["banded LU with pivoting"] -= copy * ab.size / (ab.size + rhs.size)
-    med["triangular solves, 3 right-hand sides"] -= copy * rhs.size / (ab.size + rhs.size)
-    for part in (
-        "fill (band and 3 right-hand sides)",
-        "banded LU with pivoting",
-        "triangular solves, 3 right-hand sides",
-    ):
-        med[part] -= med["dispatch"]  # each was called from Python on its own
-    named = sum(v for k, v in med.items() if k != "whole kernel")
-    med["rest (sin/cos, Schur complement, assembly of dz)"] = med["whole kernel"] - named
+        med[name] = float(np.median([_per_call(block, 1) for _ in range(rounds)])) / calls
+    named = sum(med[name] for name in KERNEL_PARTS[1:-1])
+    med["rest (calls, checks)"] = med[KERNEL_PARTS[0]] - named
     return med
 
 

@@ -206,6 +206,15 @@ def linear_solves(runs: list[Run]) -> set[int]:
     return {r.answer.iterations for r in runs if r.solver == "homotopy"}
 
 
+def fallback_text(runs: list[Run]) -> str:
+    """How many homotopy linear solves took the pivoted LU instead of shooting."""
+    hom = _by(runs, "homotopy")
+    total = sum(r.answer.fallbacks for r in hom)
+    cases = sum(r.answer.fallbacks > 0 for r in hom)
+    solves = sum(r.answer.iterations for r in hom)
+    return f"{total} of {solves} linear solves took the pivoted-LU fallback ({cases} of {len(hom)} cases)"
+
+
 def scaling_table(rows: list[ScalingRow], ref: Reference) -> str:
     """Time, time/N and cost error for both discretised solvers."""
     out = []
@@ -389,49 +398,24 @@ def headline_table(report: Report) -> str:
 def profile_section(report: Report) -> str:
     """The direct breakdown and the cProfile top functions."""
     b = report.breakdown
-    in_kernel = b.linear_solves * b.kernel
+    solves = b.linear_solves * b.linear_solve
     rows = [
         ["whole solve (straight line, Fig. 1)", "1", ms(b.solve), "100 %"],
-        [
-            "`_kernels.structured_solve` (compiled)",
-            str(b.linear_solves),
-            ms(in_kernel),
-            f"{100 * in_kernel / b.solve:.0f} %",
-        ],
-        [
-            "`StructuredSolver.solve` wrapper overhead",
-            str(b.linear_solves),
-            ms(b.linear_solves * (b.wrapper - b.kernel)),
-            f"{100 * b.linear_solves * (b.wrapper - b.kernel) / b.solve:.0f} %",
-        ],
-        [
-            "`residual` (numpy)",
-            str(b.residual_calls),
-            ms(b.residual_calls * b.residual),
-            f"{100 * b.residual_calls * b.residual / b.solve:.0f} %",
-        ],
-        ["costate estimate (Eq. 17)", "1", ms(b.costate), f"{100 * b.costate / b.solve:.0f} %"],
+        ["guess and costate estimate (Eq. 17)", "1", ms(b.costate), f"{100 * b.costate / b.solve:.0f} %"],
+        ["compiled homotopy: f(z0), RK4, Newton", "1", ms(b.homotopy), f"{100 * b.homotopy / b.solve:.0f} %"],
+        ["- of which `_linear.linear_solve`", str(b.linear_solves), ms(solves), f"{100 * solves / b.solve:.0f} %"],
+        ["Python around it (checks, result)", "-", ms(b.python), f"{100 * b.python / b.solve:.0f} %"],
     ]
-    rest = b.solve - b.linear_solves * b.wrapper - b.residual_calls * b.residual - b.costate
-    rows.append(
-        [
-            "everything else (Python: RK4 stage arithmetic, guess, result)",
-            "-",
-            ms(rest),
-            f"{100 * rest / b.solve:.0f} %",
-        ]
-    )
     direct = table(["part", "calls per solve", "ms per solve", "share"], rows)
     prof_rows = [
         [f"`{name}`", str(calls), f"{1e6 * tt:.1f}", f"{1e6 * ct:.1f}"] for name, calls, tt, ct in report.cprofile
     ]
     prof = table(["function (cProfile)", "calls per solve", "own us per solve", "cumulative us per solve"], prof_rows)
     return (
-        "Each part timed alone in a loop, CPU time of this process (median over interleaved rounds), "
-        f"no profiler:\n\n{direct}\n\n"
-        f"Per linear solve (one per RK4 stage): kernel {1e6 * b.kernel:.1f} us, Python around it (wrapper, stage "
-        f"arithmetic) "
-        f"{1e6 * b.python_per_stage:.1f} us.\n\n"
+        "Each part timed alone, CPU time of this process (median over interleaved rounds), no profiler:\n\n"
+        f"{direct}\n\n"
+        f"Per linear solve (one per RK4 stage): {1e6 * b.linear_solve:.2f} us in the solve, "
+        f"{1e6 * b.stage_overhead:.2f} us of stage arithmetic around it.\n\n"
         f"cProfile over repeated solves (profiler overhead inflates Python calls; total own time "
         f"{ms(report.cprofile_total)} ms per solve under the profiler):\n\n{prof}\n\n{_kernel_text(report)}"
         f"\n\n{_budget_text(report)}"
@@ -439,34 +423,28 @@ def profile_section(report: Report) -> str:
 
 
 def _kernel_text(report: Report) -> str:
-    """Inside the compiled kernel: its pieces called one by one."""
+    """Inside one linear solve: its pieces, each repeated in compiled code."""
     parts = report.kernel_parts
     if not parts:
         return ""
-    whole = parts["whole kernel"]
+    whole = parts["whole linear_solve"]
     rows = [[k, f"{1e6 * v:.2f}", f"{100 * v / whole:.0f} %"] for k, v in parts.items()]
     return (
-        "Inside `_kernels.structured_solve` (N = 100: 404 unknowns, bandwidth 3 + 3, 3 right-hand sides), each "
-        "piece called alone from Python, CPU time per call:\n\n"
-        + table(["piece", "us per call", "share of the kernel"], rows)
+        "Inside `_linear.linear_solve` (N = 100: 404 reduced unknowns), each piece repeated in compiled code, "
+        "CPU time per call:\n\n" + table(["piece", "us per call", "share of the solve"], rows)
     )
 
 
 def _budget_text(report: Report) -> str:
-    """What the 7x target would need, against what the profile measured."""
+    """What the 7x target needs, against what the profile measured."""
     b = report.breakdown
     ipopt = _find(report.seed, "fig1", "ipopt").timing.cpu_median
     budget = ipopt / TARGET_RATIO
-    kernel = b.linear_solves * b.kernel
     return (
         f"**Budget for the 7x target** (CPU times, as the breakdown). IPOPT's Fig. 1 median in this run is "
-        f"{ms(ipopt)} ms, so 7x needs a whole "
-        f"homotopy solve in {ms(budget)} ms, i.e. {1e6 * budget / b.linear_solves:.1f} us per linear solve "
-        f"including everything. The compiled kernel alone takes {1e6 * b.kernel:.1f} us per solve "
-        f"({ms(kernel)} ms for the fixed {b.linear_solves}), the Python around it {1e6 * b.python_per_stage:.1f} us "
-        f"per stage. Removing all Python overhead would leave {ms(kernel)} ms "
-        f"({ipopt / kernel:.1f}x IPOPT); the target needs the kernel itself about "
-        f"{kernel / budget:.1f}x faster (or fewer solves than the seed's 20 RK4 steps + 2 Newton)."
+        f"{ms(ipopt)} ms, so 7x needs a whole homotopy solve in {ms(budget)} ms; the breakdown's solve took "
+        f"{ms(b.solve)} ms ({ipopt / b.solve:.1f}x), of which {ms(b.linear_solves * b.linear_solve)} ms are the "
+        f"{b.linear_solves} linear solves."
     )
 
 
@@ -609,7 +587,8 @@ def markdown(report: Report, png_name: str) -> str:
         f"## Targets (issue 3)\n\n{target_text}",
         f"## Fig. 1 at N = 100 and the seed paper's figure\n\n{headline_table(report)}",
         f"## Seed cases (Fig. 1-3), N = 100\n\n{seed_table(report.seed)}",
-        f"Homotopy linear solves over all seed and envelope cases: {sorted(solves_all)} ({fixed}).",
+        f"Homotopy linear solves over all seed and envelope cases: {sorted(solves_all)} ({fixed}); "
+        f"{fallback_text(report.seed + report.envelope)}.",
         CHECKS,
         _envelope_section(report),
         _scaling_section(report),
@@ -695,6 +674,7 @@ def _run_json(run: Run) -> dict:
         "polished_cost": run.verdict.polished_cost,
         "gap": run.gap,
         "work": run.answer.iterations,
+        "fallbacks": run.answer.fallbacks,
         "flown_bc_error": run.verdict.flown_bc_error,
         "polished": run.verdict.polished,
         "move": run.verdict.move,

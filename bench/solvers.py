@@ -46,6 +46,8 @@ class Answer:
     iterations: int
     """Homotopy: linear solves; IPOPT: iterations; solve_bvp: Newton iterations."""
     detail: str = ""
+    fallbacks: int = 0
+    """Homotopy: linear solves that took the pivoted LU instead of shooting."""
 
 
 def straight_line(case: Case, nodes: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
@@ -79,6 +81,7 @@ class Homotopy:
             res.u,
             res.linear_solves,
             res.message,
+            res.fallback_solves,
         )
 
 
