@@ -12,9 +12,9 @@ from dataclasses import dataclass
 import numba
 import numpy as np
 from cases import Case
-from homotopy_core.approach import straight_line_guess
+from homotopy_core.approach import DEFAULT_OPTIONS, _continue, straight_line_guess
 from homotopy_core.costate import estimate_costates
-from homotopy_core.discretisation import StructuredSolver, residual
+from homotopy_core.discretisation import residual
 from homotopy_core.layout import PSI, split
 
 from homotopy_core import ApproachProblem, _linear, linear_solve_count, solve_approach
@@ -26,7 +26,7 @@ class Breakdown:
 
     solve: float
     homotopy: float
-    """The one compiled call: f(z0), RK4 over alpha and Newton (all the linear solves)."""
+    """The one compiled call: f(z0), RK4 over alpha, Newton (all the linear solves), result arrays."""
     linear_solve: float
     """One ``_linear.linear_solve`` (called from compiled code: no dispatch cost)."""
     costate: float
@@ -72,15 +72,14 @@ def breakdown(case: Case, nodes: int = 100, rounds: int = 200) -> Breakdown:
     the medians over rounds are reported, so that machine noise hits all parts alike.
     """
     problem, z0, b = _start(case, nodes)
-    solver = StructuredSolver(nodes, case.rf)
     history = np.empty((0, 2, nodes + 1))
     work, out = _linear.workspace(nodes), np.empty_like(z0)
     psi, (lam3, lam4) = np.ascontiguousarray(split(z0, nodes)[0][:, PSI]), split(z0, nodes)[1]
     count = linear_solve_count()
     parts: dict[str, Callable[[], object]] = {
         "solve": lambda: solve_approach(case.x0, case.y0, case.psi0, case.rf, nodes=nodes),
-        "homotopy": lambda: solver.homotopy(z0.copy(), problem, 20, 2, history),
-        "linear_solve": lambda: _repeat_linear_solve(count, psi, lam3, lam4, b, solver.h, work, out),
+        "homotopy": lambda: _continue(z0, problem, DEFAULT_OPTIONS, history),
+        "linear_solve": lambda: _repeat_linear_solve(count, psi, lam3, lam4, b, case.rf / nodes, work, out),
         "costate": lambda: estimate_costates(straight_line_guess(problem), problem),
     }
     samples: dict[str, list[float]] = {name: [] for name in parts}

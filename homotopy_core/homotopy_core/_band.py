@@ -16,6 +16,7 @@ import numba
 import numpy as np
 
 
+@numba.njit(cache=True, nogil=True)
 def band_rows(kl: int, ku: int) -> int:
     """Entries per column of the band storage (``2 kl + ku + 1``: kl of them for fill-in)."""
     return 2 * kl + ku + 1

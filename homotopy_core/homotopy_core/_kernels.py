@@ -13,8 +13,8 @@ from __future__ import annotations
 import numba
 import numpy as np
 
-from ._band import band_lu, band_lu_solve
-from ._linear import BAND, SCHUR_RCOND, SINGULAR_BAND, SINGULAR_SCHUR, SOLVED, linear_solve
+from ._band import band_lu, band_lu_solve, band_rows
+from ._linear import BAND, SCHUR_RCOND, SINGULAR_BAND, SINGULAR_SCHUR, SOLVED, linear_solve, workspace
 from .layout import KAPPA, LAM1, LAM2, N_BC, N_GLOBAL, NODE_VARS, PSI, X, Y
 
 NON_FINITE = 3
@@ -54,6 +54,57 @@ def _rates(z, j, lam3, lam4, out) -> None:  # noqa: ANN001
     out[Y] = s
     out[LAM1] = -z[o + LAM2]
     out[LAM2] = lam3 * s - lam4 * c
+
+
+@numba.njit(cache=True, nogil=True)
+def straight_line(kappa0, psi0, x0, y0, bump, nodes) -> np.ndarray:  # noqa: ANN001
+    """z of the seed's straight line: states linear from their initial values to 0, costates 0.
+
+    The heading also gets ``bump sin(pi s)``, s = 1 - r / rF (see approach.HEADING_BUMP).
+    Returns shape (6 (N + 1) + 2,).
+    """
+    z = np.zeros(NODE_VARS * (nodes + 1) + N_GLOBAL)
+    for j in range(nodes + 1):
+        s = 1.0 - j / nodes
+        o = NODE_VARS * j
+        z[o + KAPPA] = kappa0 * s
+        z[o + PSI] = psi0 * s + bump * np.sin(np.pi * s)
+        z[o + X] = x0 * s
+        z[o + Y] = y0 * s
+    return z
+
+
+@numba.njit(cache=True, nogil=True)
+def estimate_costates(z, h) -> int:  # noqa: ANN001
+    """Overwrite z's costates with the least-squares estimate for its kappa and psi (Eq. 17).
+
+    Returns SOLVED, SINGULAR_BAND or SINGULAR_SCHUR (z is left unchanged on failure).
+    """
+    nodes = (z.shape[0] - N_GLOBAL) // NODE_VARS - 1
+    psi = np.empty(nodes + 1)
+    kappa = np.empty(nodes + 1)
+    for j in range(nodes + 1):
+        psi[j] = z[NODE_VARS * j + PSI]
+        kappa[j] = z[NODE_VARS * j + KAPPA]
+    m = 2 * (nodes + 1)
+    lam = np.empty(m + N_GLOBAL)
+    ab, rhs, piv = np.empty((m, band_rows(BAND, BAND))), np.empty((m, 3)), np.empty(m, dtype=np.int64)
+    code = costate_least_squares(psi, kappa, h, ab, rhs, piv, lam)
+    if code != SOLVED:
+        return code
+    for j in range(nodes + 1):
+        z[NODE_VARS * j + LAM1] = lam[2 * j]
+        z[NODE_VARS * j + LAM2] = lam[2 * j + 1]
+    z[-2] = lam[m]
+    z[-1] = lam[m + 1]
+    return SOLVED
+
+
+@numba.njit(cache=True, nogil=True)
+def straight_line_with_costates(kappa0, psi0, x0, y0, bump, rf, nodes) -> tuple:  # noqa: ANN001
+    """:func:`straight_line` then :func:`estimate_costates` in one call: (code, z0)."""
+    z = straight_line(kappa0, psi0, x0, y0, bump, nodes)
+    return estimate_costates(z, rf / nodes), z
 
 
 @numba.njit(cache=True, nogil=True)
@@ -144,7 +195,7 @@ def costate_least_squares(psi, kappa, h, ab, rhs, piv, out) -> int:  # noqa: ANN
 
 
 @numba.njit(cache=True, nogil=True)
-def homotopy(z, bc, h, steps, newton_steps, work, history, f) -> tuple:  # noqa: ANN001
+def homotopy(z, kappa0, psi0, x0, y0, h, steps, newton_steps, history) -> tuple:  # noqa: ANN001
     """The seed's Eq. 15 by fixed-step RK4, dz/dalpha = J(z)^-1 (-f(z0)), then Newton, in place.
 
     The same scheme as :func:`homotopy_core.homotopy.rk4_step`, specialised to the approach
@@ -155,23 +206,24 @@ def homotopy(z, bc, h, steps, newton_steps, work, history, f) -> tuple:  # noqa:
     ----------
     z : ndarray, shape (6 (N + 1) + 2,)
         Initial iterate z0; overwritten with the result.
-    bc : ndarray, shape (4,)
-        (kappa0, psi0, x0, y0).
+    kappa0, psi0, x0, y0 : float
+        Initial boundary values.
     h : float
     steps, newton_steps : int
-    work : tuple
-        From :func:`homotopy_core._linear.workspace`.
     history : ndarray, shape (steps + 1, 2, N + 1) or (0, 2, N + 1)
         Receives the path (x, y) at every step when it has rows.
-    f : ndarray, shape (6 N + 8,)
-        Receives f at the returned z (also after a failure).
 
     Returns
     -------
-    (code, solves, fallbacks) : (int, int, int)
+    (code, solves, fallbacks, f) : (int, int, int, ndarray)
         code SOLVED, SINGULAR_BAND, SINGULAR_SCHUR or NON_FINITE; linear solves done; of
-        them, solves that took the pivoted LU path.
+        them, solves that took the pivoted LU path; f at the returned z (also after a
+        failure), shape (6 N + 8,).
     """
+    nodes = (z.shape[0] - N_GLOBAL) // NODE_VARS - 1
+    work = workspace(nodes)
+    bc = np.array([kappa0, psi0, x0, y0])
+    f = np.empty(N_BC * 2 + NODE_VARS * nodes)
     counts = np.zeros(2, dtype=np.int64)  # solves, fallbacks
     code = _rk4(z, bc, h, steps, work, history, f, counts)
     for _ in range(newton_steps if code == SOLVED else 0):
@@ -180,7 +232,42 @@ def homotopy(z, bc, h, steps, newton_steps, work, history, f) -> tuple:  # noqa:
         if code != SOLVED:
             break
     residual(z, bc, h, f)
-    return code, counts[0], counts[1]
+    return code, counts[0], counts[1], f
+
+
+@numba.njit(cache=True, nogil=True)
+def homotopy_unpacked(z, kappa0, psi0, x0, y0, rf, steps, newton_steps, history) -> tuple:  # noqa: ANN001
+    """:func:`homotopy` then :func:`unpack` in one call: (code, solves, fallbacks, unpacked)."""
+    nodes = (z.shape[0] - N_GLOBAL) // NODE_VARS - 1
+    code, solves, fallbacks, f = homotopy(z, kappa0, psi0, x0, y0, rf / nodes, steps, newton_steps, history)
+    return code, solves, fallbacks, unpack(z, f, rf)
+
+
+@numba.njit(cache=True, nogil=True)
+def unpack(z, f, rf) -> tuple:  # noqa: ANN001
+    """Result arrays of an iterate: (r, kappa, psi, x, y, u, lam, bc_error, cost, |f|_max).
+
+    Node arrays have shape (N + 1,), lam (N + 1, 4) (lam3, lam4 repeated), bc_error (8,)
+    (f's boundary rows); cost is the trapezoid of u**2 / 2; |f|_max is inf if f is not finite.
+    """
+    nodes = (z.shape[0] - N_GLOBAL) // NODE_VARS - 1
+    h = rf / nodes
+    r, kappa, psi = np.empty(nodes + 1), np.empty(nodes + 1), np.empty(nodes + 1)
+    x, y, u = np.empty(nodes + 1), np.empty(nodes + 1), np.empty(nodes + 1)
+    lam = np.empty((nodes + 1, 4))
+    cost = 0.0
+    for j in range(nodes + 1):
+        o = NODE_VARS * j
+        r[j] = rf if j == nodes else j * h
+        kappa[j], psi[j], x[j], y[j] = z[o + KAPPA], z[o + PSI], z[o + X], z[o + Y]
+        u[j] = -z[o + LAM1]
+        lam[j, 0], lam[j, 1], lam[j, 2], lam[j, 3] = z[o + LAM1], z[o + LAM2], z[-2], z[-1]
+        cost += (0.5 * h if j == 0 or j == nodes else h) * 0.5 * u[j] * u[j]
+    bc_error = np.concatenate((f[:N_BC], f[-N_BC:]))
+    res_norm = 0.0
+    for v in f:
+        res_norm = max(res_norm, abs(v)) if np.isfinite(v) else np.inf
+    return r, kappa, psi, x, y, u, lam, bc_error, cost, res_norm
 
 
 @numba.njit(cache=True, nogil=True)

@@ -63,8 +63,9 @@ _REDUCED = (KAPPA, PSI, LAM1, LAM2)
 """Position in z's node block of the reduced unknowns, in w's order."""
 
 
+@numba.njit(cache=True, nogil=True)
 def workspace(nodes: int) -> tuple:
-    """Work arrays of :func:`linear_solve` for N = ``nodes`` (allocated once per solver).
+    """Work arrays of :func:`linear_solve` for N = ``nodes`` (allocated once per solve run).
 
     Returns ``(sweep, trig, ab, rhs, piv)``: the two sweeps' columns, shape
     (2, N - N // 2 + 1, 4, NC); sin and cos of psi, shape (2, N + 1); and the LU path's

@@ -11,14 +11,15 @@ Pipeline (each step a short function below)::
 
 from __future__ import annotations
 
+import functools
 import math
 from typing import NamedTuple
 
 import numpy as np
 
-from .costate import estimate_costates
-from .discretisation import Continuation, StructuredSolver, trapezoid_weights
-from .homotopy import HomotopyOptions, SingularSystemError
+from . import _kernels
+from ._linear import SINGULAR_BAND, SINGULAR_SCHUR, SOLVED
+from .homotopy import HomotopyOptions
 from .layout import KAPPA, LAM1, LAM2, PSI, X, Y, n_unknowns, split
 from .problem import ApproachProblem
 from .result import STATUS_MESSAGES, ApproachResult, SolveStatus
@@ -34,6 +35,16 @@ toward the centreline (sign of -y0, + on it), and nothing once |psi0| >= HEADING
 continuous in psi0, and the seed's guess unchanged for the turns of its figures."""
 
 
+DEFAULT_OPTIONS = HomotopyOptions()
+"""The seed's method: 20 RK4 steps (delta alpha = 0.05), 2 Newton steps, tol 1e-8."""
+
+
+@functools.lru_cache(maxsize=32, typed=True)
+def _options(steps: int, newton_steps: int, tol: float) -> HomotopyOptions:
+    """Validated options, built once per distinct (typed) value (raises as HomotopyOptions)."""
+    return HomotopyOptions(steps=steps, newton_steps=newton_steps, tol=tol)
+
+
 class TurnPair(NamedTuple):
     """Solutions onto the same final heading turning each way (seed Fig. 3)."""
 
@@ -41,6 +52,11 @@ class TurnPair(NamedTuple):
     """psi0 in [0, 2 pi): net clockwise (or no) turn."""
     left: ApproachResult
     """psi0 in [-2 pi, 0): net counter-clockwise turn."""
+
+
+def heading_bump(problem: ApproachProblem) -> float:
+    """Amplitude b [rad] of the straight-line guess's heading bump (see HEADING_BUMP)."""
+    return max(HEADING_BUMP - abs(problem.psi0), 0.0) * (-1.0 if problem.y0 > 0.0 else 1.0)
 
 
 def straight_line_guess(problem: ApproachProblem) -> np.ndarray:
@@ -52,15 +68,8 @@ def straight_line_guess(problem: ApproachProblem) -> np.ndarray:
     -------
     ndarray, shape (6 (N + 1) + 2,)
     """
-    z = np.zeros(n_unknowns(problem.nodes))
-    zn, _ = split(z, problem.nodes)
-    s = np.linspace(1.0, 0.0, problem.nodes + 1)  # from the initial to the final value 0
-    bump = max(HEADING_BUMP - abs(problem.psi0), 0.0) * (-1.0 if problem.y0 > 0.0 else 1.0)
-    zn[:, KAPPA] = problem.kappa0 * s
-    zn[:, PSI] = problem.psi0 * s + bump * np.sin(math.pi * s)
-    zn[:, X] = problem.x0 * s
-    zn[:, Y] = problem.y0 * s
-    return z
+    p = problem
+    return _kernels.straight_line(p.kappa0, p.psi0, p.x0, p.y0, heading_bump(p), p.nodes)
 
 
 def regrid_guess(previous: ApproachResult, problem: ApproachProblem, length_scale: float = 1.0) -> np.ndarray:
@@ -101,42 +110,63 @@ def regrid_guess(previous: ApproachResult, problem: ApproachProblem, length_scal
     return z
 
 
+class _Run(NamedTuple):
+    """What the compiled homotopy returns (see _kernels.homotopy_unpacked)."""
+
+    status: SolveStatus
+    linear_solves: int
+    fallback_solves: int
+    unpacked: tuple
+    """_kernels.unpack's (r, kappa, psi, x, y, u, lam, bc_error, cost, residual norm)."""
+
+
+_STATUS_OF_CODE = {
+    SOLVED: SolveStatus.SUCCESS,
+    SINGULAR_BAND: SolveStatus.SINGULAR_JACOBIAN,
+    SINGULAR_SCHUR: SolveStatus.SINGULAR_JACOBIAN,
+    _kernels.NON_FINITE: SolveStatus.NON_FINITE,
+}
+
+
+def _continue(z0: np.ndarray, problem: ApproachProblem, options: HomotopyOptions, history: np.ndarray) -> _Run:
+    """RK4 over alpha (Eq. 15), Newton, and the result arrays: one compiled call on a copy of z0."""
+    p = problem
+    code, solves, fallbacks, unpacked = _kernels.homotopy_unpacked(
+        z0.copy(), p.kappa0, p.psi0, p.x0, p.y0, p.rf, options.steps, options.newton_steps, history
+    )
+    return _Run(_STATUS_OF_CODE[code], int(solves), int(fallbacks), unpacked)
+
+
 def _result(
-    z: np.ndarray,
     problem: ApproachProblem,
     options: HomotopyOptions,
-    run: Continuation,
+    run: _Run,
     costate_solves: int,
     history: np.ndarray | None,
 ) -> ApproachResult:
-    """Package z; a SUCCESS of the iteration is downgraded if f is above tolerance."""
-    n = problem.nodes
-    zn, glob = split(z, n)
-    f = run.f
-    res_norm = float(np.max(np.abs(f))) if np.isfinite(f).all() else math.inf
+    """Package a run; a SUCCESS of the iteration is downgraded if f is above tolerance."""
+    r, kappa, psi, x, y, u, lam, bc_error, cost, res_norm = run.unpacked
     status = run.status
     if status is SolveStatus.SUCCESS and not res_norm <= options.tol:
         status = SolveStatus.NOT_CONVERGED
-    u = -zn[:, LAM1]
     message = STATUS_MESSAGES[status]
     if status is SolveStatus.NOT_CONVERGED:
         message += f" (|f| = {res_norm:.3g} > tol = {options.tol:.3g})"
-    lam = np.column_stack((zn[:, LAM1], zn[:, LAM2], np.broadcast_to(glob, (n + 1, 2))))
     return ApproachResult(
         converged=status is SolveStatus.SUCCESS,
         status=status,
         message=message,
-        cost=float(0.5 * trapezoid_weights(n, problem.rf / n) @ (u * u)),
+        cost=cost,
         residual_norm=res_norm,
-        bc_error=np.concatenate((f[:4], f[-4:])),
+        bc_error=bc_error,
         linear_solves=run.linear_solves,
         costate_solves=costate_solves,
         fallback_solves=run.fallback_solves,
-        r=np.linspace(0.0, problem.rf, n + 1),
-        kappa=zn[:, KAPPA].copy(),
-        psi=zn[:, PSI].copy(),
-        x=zn[:, X].copy(),
-        y=zn[:, Y].copy(),
+        r=r,
+        kappa=kappa,
+        psi=psi,
+        x=x,
+        y=y,
         u=u,
         lam=lam,
         psi0=problem.psi0,
@@ -196,7 +226,7 @@ def solve(
     ApproachResult
         Never raises for numerical trouble or bad data: see ``status``.
     """
-    options = options or HomotopyOptions()
+    options = options or DEFAULT_OPTIONS
     reason = problem.invalid_reason()
     if reason:
         return _failed(problem, SolveStatus.INVALID_INPUT, reason)
@@ -204,20 +234,20 @@ def solve(
     if reason:
         return _failed(problem, SolveStatus.INFEASIBLE, reason)
     if guess is None:
-        try:
-            z0 = estimate_costates(straight_line_guess(problem), problem)
-        except SingularSystemError as exc:
-            return _failed(problem, SolveStatus.SINGULAR_JACOBIAN, str(exc))
+        p = problem
+        code, z0 = _kernels.straight_line_with_costates(p.kappa0, p.psi0, p.x0, p.y0, heading_bump(p), p.rf, p.nodes)
+        if code != SOLVED:
+            return _failed(problem, SolveStatus.SINGULAR_JACOBIAN, "singular normal equations of the costate estimate")
         costate_solves = 1
     else:
         z0 = regrid_guess(guess, problem, guess_length_scale)
         costate_solves = 0
     if not np.isfinite(z0).all():
         return _failed(problem, SolveStatus.NON_FINITE, "non-finite initial guess")
-    z = z0.copy()
     history = np.empty((options.steps + 1 if record else 0, 2, problem.nodes + 1))
-    run = StructuredSolver(problem.nodes, problem.rf).homotopy(z, problem, options.steps, options.newton_steps, history)
-    return _result(z, problem, options, run, costate_solves, history if record else None)
+    return _result(
+        problem, options, _continue(z0, problem, options, history), costate_solves, history if record else None
+    )
 
 
 def solve_approach(
@@ -250,7 +280,7 @@ def solve_approach(
     (True, 82)
     """
     try:
-        options = HomotopyOptions(steps=steps, newton_steps=newton_steps, tol=tol)
+        options = _options(steps, newton_steps, tol)
     except (TypeError, ValueError) as exc:
         return _failed(ApproachProblem(x0, y0, psi0, rf, nodes, kappa0), SolveStatus.INVALID_INPUT, str(exc))
     return solve(ApproachProblem(x0, y0, psi0, rf, nodes, kappa0), options, guess=guess, record=record)

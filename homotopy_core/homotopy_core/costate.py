@@ -10,7 +10,7 @@ Lambda makes f vanish for arbitrary X; we take the least-squares Lambda
 (The seed prints the minimum-norm formula -P^T (P P^T)^-1 q, which applies to the
 transposed shape; with P tall, the least-squares form is the one that exists.) P^T P is
 banded apart from the two constant-costate columns, so the normal equations are formed
-and solved in O(N) by :func:`homotopy_core._kernels.costate_least_squares`. The
+and solved in O(N) by :func:`homotopy_core._kernels.estimate_costates`. The
 sparse Jacobian form above is kept as the reference the tests compare against.
 """
 
@@ -21,10 +21,8 @@ import functools
 import numpy as np
 
 from . import _kernels
-from ._band import band_rows
-from ._linear import BAND
 from .homotopy import SingularSystemError
-from .layout import KAPPA, LAM1, LAM2, N_GLOBAL, NODE_VARS, PSI, split
+from .layout import LAM1, LAM2, N_GLOBAL, NODE_VARS
 from .problem import ApproachProblem
 
 
@@ -56,21 +54,7 @@ def estimate_costates(z: np.ndarray, problem: ApproachProblem) -> np.ndarray:
     SingularSystemError
         If the normal equations are singular (not expected: P has full column rank).
     """
-    n = problem.nodes
-    zn, _ = split(z, n)
-    m = 2 * (n + 1)
-    lam = np.empty(m + N_GLOBAL)
-    code = _kernels.costate_least_squares(
-        np.ascontiguousarray(zn[:, PSI]),
-        np.ascontiguousarray(zn[:, KAPPA]),
-        problem.rf / n,
-        np.empty((m, band_rows(BAND, BAND))),
-        np.empty((m, 3)),
-        np.empty(m, dtype=np.int64),
-        lam,
-    )
-    if code != 0:
+    z = np.array(z, dtype=float)
+    if _kernels.estimate_costates(z, problem.rf / problem.nodes) != _kernels.SOLVED:
         raise SingularSystemError("singular normal equations of the costate estimate")
-    z = z.copy()
-    z[costate_columns(n)] = lam
     return z

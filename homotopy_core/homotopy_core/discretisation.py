@@ -43,16 +43,13 @@ compare with this one.
 
 from __future__ import annotations
 
-from typing import NamedTuple
-
 import numpy as np
 import scipy.sparse as sp
 
-from . import _kernels, _linear
+from . import _linear
 from .homotopy import SingularSystemError
 from .layout import KAPPA, LAM1, LAM2, N_BC, NODE_VARS, PSI, X, Y, n_equations, n_unknowns, split
 from .problem import ApproachProblem
-from .result import SolveStatus
 
 
 def trapezoid_weights(nodes: int, h: float) -> np.ndarray:
@@ -137,15 +134,10 @@ def jacobian(z: np.ndarray, problem: ApproachProblem) -> sp.csr_array:
     return coo.tocsr()
 
 
-def boundary_values(problem: ApproachProblem) -> np.ndarray:
-    """(kappa0, psi0, x0, y0) of the initial boundary conditions, shape (4,)."""
-    return np.array([problem.kappa0, problem.psi0, problem.x0, problem.y0])
-
-
 class StructuredSolver:
-    """Solves ``J(z) dz = b`` for the approach Jacobian in O(N), and runs the whole homotopy.
+    """Solves ``J(z) dz = b`` for the approach Jacobian in O(N), one system at a time.
 
-    Owns the work arrays (no allocation per solve). Each linear solve is one call of
+    Owns the work arrays (no allocation per solve). Each solve is one call of
     :func:`homotopy_core._linear.linear_solve`: two-sided shooting, or the pivoted banded
     LU when shooting would lose accuracy. See the module docstring for the elimination.
     """
@@ -189,37 +181,3 @@ class StructuredSolver:
         if code == _linear.SINGULAR_SCHUR:
             raise SingularSystemError("singular Schur complement of the constant costates")
         return out
-
-    def homotopy(
-        self, z: np.ndarray, problem: ApproachProblem, steps: int, newton_steps: int, history: np.ndarray
-    ) -> Continuation:
-        """RK4 over alpha in [0, 1] of dz/dalpha = -J(z)^-1 f(z0) (seed Eq. 15), then Newton; in place on z.
-
-        ``history`` (shape (steps + 1, 2, N + 1), or 0 rows for none) receives the path at
-        every step. The status is SUCCESS, SINGULAR_JACOBIAN or NON_FINITE (the tolerance
-        on f is the caller's).
-        """
-        f = np.empty(n_equations(self.nodes))
-        code, solves, fallbacks = _kernels.homotopy(
-            z, boundary_values(problem), self.h, steps, newton_steps, self._work, history, f
-        )
-        return Continuation(_STATUS_OF_CODE[code], int(solves), int(fallbacks), f)
-
-
-class Continuation(NamedTuple):
-    """Outcome of :meth:`StructuredSolver.homotopy`."""
-
-    status: SolveStatus
-    linear_solves: int
-    fallback_solves: int
-    """Linear solves that took the pivoted banded LU instead of shooting."""
-    f: np.ndarray
-    """f at the returned iterate, shape (6 N + 8,)."""
-
-
-_STATUS_OF_CODE = {
-    _linear.SOLVED: SolveStatus.SUCCESS,
-    _linear.SINGULAR_BAND: SolveStatus.SINGULAR_JACOBIAN,
-    _linear.SINGULAR_SCHUR: SolveStatus.SINGULAR_JACOBIAN,
-    _kernels.NON_FINITE: SolveStatus.NON_FINITE,
-}

@@ -55,9 +55,11 @@ class ApproachProblem:
         # for invalid_reason() to report (a solve reports, it does not raise).
         for name in ("x0", "y0", "psi0", "rf", "kappa0"):
             v = getattr(self, name)
-            if isinstance(v, numbers.Real) and not isinstance(v, bool):
+            if type(v) is not float and isinstance(v, numbers.Real) and not isinstance(v, bool):
                 object.__setattr__(self, name, float(v))
         n = self.nodes
+        if type(n) is int:
+            return
         if isinstance(n, numbers.Real) and not isinstance(n, bool) and math.isfinite(n) and n == int(n):
             object.__setattr__(self, "nodes", int(n))
 

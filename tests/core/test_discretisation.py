@@ -18,7 +18,7 @@ import numpy as np
 import pytest
 import scipy.sparse.linalg as spla
 from homotopy_core.costate import costate_columns, estimate_costates
-from homotopy_core.discretisation import StructuredSolver, boundary_values, jacobian, residual, trapezoid_weights
+from homotopy_core.discretisation import StructuredSolver, jacobian, residual, trapezoid_weights
 from homotopy_core.homotopy import SingularSystemError
 from homotopy_core.layout import KAPPA, LAM1, LAM2, N_GLOBAL, NODE_VARS, PSI, X, Y, n_equations, n_unknowns, split
 from homotopy_core.problem import ApproachProblem
@@ -158,7 +158,8 @@ def test_compiled_residual_matches_numpy_reference(nodes):
     for lam_scale in (1.0, 1e3):
         z = _random_z(rng, nodes, lam_scale)
         f = np.empty(n_equations(nodes))
-        _kernels.residual(z, boundary_values(problem), problem.rf / nodes, f)
+        bc = np.array([problem.kappa0, problem.psi0, problem.x0, problem.y0])
+        _kernels.residual(z, bc, problem.rf / nodes, f)
         ref = residual(z, problem)
         np.testing.assert_allclose(f, ref, rtol=0.0, atol=1e-13 * max(1.0, np.abs(ref).max()))
 
