@@ -24,12 +24,22 @@ class Timing:
     """CPU time of this process per call: excludes time the shared machine ran other jobs."""
     preempted: list[bool] = field(default_factory=list)
     """Whether the thread was involuntarily switched out during the call."""
+    block_start: list[bool] = field(default_factory=list)
+    """Whether the call was the first of its block (right after the other solvers ran)."""
+
+    def _subset(self, keep: list[int]) -> Timing:
+        pick = [self.samples[i] for i in keep], [self.cpu[i] for i in keep]
+        return Timing(*pick, [self.preempted[i] for i in keep], [self.block_start[i] for i in keep])
 
     @property
     def undisturbed(self) -> Timing:
         """The calls during which the scheduler never switched this thread out."""
-        keep = [i for i, p in enumerate(self.preempted) if not p]
-        return Timing([self.samples[i] for i in keep], [self.cpu[i] for i in keep], [False] * len(keep))
+        return self._subset([i for i, p in enumerate(self.preempted) if not p])
+
+    @property
+    def within_blocks(self) -> Timing:
+        """The calls that were not the first of their block (caches warm from the same solver)."""
+        return self._subset([i for i, first in enumerate(self.block_start) if not first])
 
     @property
     def median(self) -> float:
@@ -88,6 +98,7 @@ def time_calls(fn: Callable[[], Answer], repeats: int) -> tuple[Timing, Answer]:
         answer = fn()
         t1, c1 = time.perf_counter(), time.process_time()
         timing.preempted.append(_preemptions() > s0)
+        timing.block_start.append(not timing.samples)
         timing.samples.append(t1 - t0)
         timing.cpu.append(c1 - c0)
     return timing, answer
@@ -125,6 +136,7 @@ def run_case(case: Case, solvers: dict, repeats: dict[str, int], blocks: int = B
             timings[name].samples += timing.samples
             timings[name].cpu += timing.cpu
             timings[name].preempted += timing.preempted
+            timings[name].block_start += timing.block_start
     runs = [Run(case, name, timings[name], answers[name], verify(case, answers[name])) for name in solvers]
     _set_gaps(runs)
     return runs

@@ -7,7 +7,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
-from harness import Run, Timing
+from harness import BLOCKS, Run, Timing
 from profiling import Breakdown
 from scaling import Reference, ScalingRow
 from solvers import Bvp
@@ -283,6 +283,16 @@ def _fit_text(rows: list[ScalingRow]) -> str:
     return "Straight-line fit of the CPU medians: " + "; ".join(parts) + "."
 
 
+def _spread(t: Timing) -> str:
+    return f"{t.spread:.2f}" if t.n else "- (no calls)"
+
+
+def _first_call_ratio(t: Timing) -> str:
+    """Median of the block-first calls over the median of all calls."""
+    first = [v for v, is_first in zip(t.samples, t.block_start, strict=True) if is_first]
+    return f"{np.median(first) / t.median:.2f}" if first else "-"
+
+
 def _target_checks(report: Report) -> list[tuple[str, bool]]:
     """(text with the measured numbers, met) for the three speed targets of issue 3."""
     fig1 = _find(report.seed, "fig1", "homotopy").timing
@@ -309,7 +319,11 @@ def _target_checks(report: Report) -> list[tuple[str, bool]]:
         f"envelope pooled {env_h.spread:.2f} (different cases pooled). The same calls by CPU time of this process "
         "(excludes time other jobs held the core; still includes their cache and hypervisor effects): "
         f"Fig. 1 {fig1.cpu_spread:.2f}, worst seed case {worst_cpu:.2f}. Wall clock of the calls the scheduler never "
-        f"switched out: Fig. 1 {undisturbed_text(fig1)} (a diagnostic only: biased toward short calls)"
+        f"switched out: Fig. 1 {undisturbed_text(fig1)} (a diagnostic only: biased toward short calls). "
+        f"Without the first call of each block ({BLOCKS} blocks per case; that call runs with the caches left by "
+        f"the other solvers): Fig. 1 {_spread(fig1.within_blocks)}, worst seed case "
+        f"{_spread(max((r.timing.within_blocks for r in seed_h), key=lambda t: t.spread if t.n else 0.0))}; "
+        f"first calls / median: Fig. 1 {_first_call_ratio(fig1)}"
     )
     return [
         (median_text, max(worst_median, env_h.median) <= TARGET_MEDIAN),
@@ -469,7 +483,7 @@ A claimed convergence is **WRONG** if check 1 exceeds {BC_TOL:g} or the Newton p
 solvers on one footing (solve_bvp's own cost is the continuous one, ~0.2 % below any N = 100
 cost, which is discretisation error, not another optimum). *Gap to best* is relative to the
 lowest such cost any verified solver reached on the case; above {LOCAL_OPT_GAP:g} the answer is
-flagged "other local optimum". *work*: homotopy linear solves (Jacobian factorizations),
+flagged "other local optimum". *work*: homotopy linear solves with the Jacobian,
 IPOPT iterations, solve_bvp Newton iterations.
 """
 

@@ -36,7 +36,9 @@ stays below 1e-15 x growth + 1e-12 (tests/core/test_discretisation.py).
 When the growth exceeds SHOOTING_GROWTH_LIMIT, or the 6 x 6 system is singular, the same
 system is solved by the pivoted banded LU of the reduced unknowns (bandwidth 3 + 3, three
 right-hand sides, a 2 x 2 Schur complement for lam3, lam4), which also decides whether J is
-singular. Approach costates of real cases (|lam| <= 1e4) stay far below the limit.
+singular. Approach costates of real cases (|lam| <= 1e4) stay far below the limit. The
+cost stays bounded before solving: shooting always runs, and a system that falls back adds
+one LU (~6x the shooting's time), so the worst case is 82 x (shooting + LU).
 """
 
 from __future__ import annotations

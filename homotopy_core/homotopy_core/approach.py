@@ -269,7 +269,7 @@ def solve_approach(
     Nondimensional: threshold at the origin, landing along +x, path length ``rf``,
     initial curvature ``kappa0`` (the seed's 0: wings level).
     ``psi0``'s 2 pi branch selects the turn (see :func:`solve_both_turns`). The cost is
-    ``4 * steps + newton_steps`` Jacobian factorizations, whatever the data
+    ``4 * steps + newton_steps`` linear solves with the Jacobian, whatever the data
     (:func:`linear_solve_count`).
 
     Examples
@@ -306,5 +306,5 @@ def solve_both_turns(x0: float, y0: float, psi0: float, rf: float, **kwargs) -> 
 
 
 def linear_solve_count(steps: int = 20, newton_steps: int = 2) -> int:
-    """Jacobian factorizations of one solve, known before solving."""
+    """Linear solves with the Jacobian in one solve, known before solving."""
     return HomotopyOptions(steps=steps, newton_steps=newton_steps).linear_solves

@@ -6,8 +6,9 @@ solution path (Eq. 15)::
     d xi / d alpha = -(df/dxi)^-1 f(xi0),     xi(0) = xi0,   f(xi(1)) = 0.
 
 Integrating it from alpha = 0 to 1 with ``steps`` fixed RK4 steps, then taking
-``newton_steps`` Newton corrections, costs exactly ``4 * steps + newton_steps`` Jacobian
-factorizations, whatever the problem data: the computation time is known before solving.
+``newton_steps`` Newton corrections, costs exactly ``4 * steps + newton_steps`` linear
+solves with the Jacobian, whatever the problem data: the computation time is known before
+solving.
 """
 
 from __future__ import annotations
@@ -52,7 +53,7 @@ class HomotopyOptions:
 
     @property
     def linear_solves(self) -> int:
-        """Jacobian factorizations of one solve: ``4 * steps + newton_steps``."""
+        """Linear solves with the Jacobian in one solve: ``4 * steps + newton_steps``."""
         return RK4_STAGES * self.steps + self.newton_steps
 
 

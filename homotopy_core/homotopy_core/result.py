@@ -62,7 +62,7 @@ class ApproachResult:
         Boundary-condition errors ``[kappa(0)-kappa0, psi(0)-psi0, x(0)-x0, y(0)-y0,
         kappa(rF), psi(rF), x(rF), y(rF)]``.
     linear_solves : int
-        Jacobian factorizations used; fixed by the options alone.
+        Linear solves with the Jacobian (one elimination each); fixed by the options alone.
     costate_solves : int
         Least-squares solves of the costate estimate (seed Eq. 17): 1 on a cold start.
     fallback_solves : int

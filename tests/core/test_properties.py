@@ -103,7 +103,7 @@ def test_other_turn_branch_is_honest_too(d, theta, psi0, k):
 @PROPERTY_SETTINGS
 @given(distance, bearing, heading, factor, st.sampled_from([(5, 1), (10, 0), (20, 2), (40, 3)]))
 def test_work_depends_on_the_options_only(d, theta, psi0, k, options):
-    """Any option set: the completed solves use exactly 4 * steps + newton_steps factorizations."""
+    """Any option set: the completed solves use exactly 4 * steps + newton_steps linear solves."""
     steps, newton = options
     case = _case(d, theta, psi0, k)
     res = solve_approach(*case, nodes=50, steps=steps, newton_steps=newton)
