@@ -5,7 +5,12 @@ from __future__ import annotations
 import datetime
 import os
 import platform
+import time
 from importlib.metadata import PackageNotFoundError, version
+
+import numba
+import numpy as np
+from harness import Timing, time_calls
 
 
 def _cpu_model() -> str:
@@ -60,3 +65,32 @@ def load_text() -> str:
         return ", ".join(f"{x:.2f}" for x in os.getloadavg())
     except OSError:
         return "unknown"
+
+
+@numba.njit(nogil=True)
+def _fixed_work(n: int) -> float:
+    """A compute loop whose work is fixed by n (no memory traffic, no allocation)."""
+    s = 0.0
+    for i in range(n):
+        s += np.sin(i * 1e-3)
+    return s
+
+
+def noise_floor(seconds: float, calls: int = 300) -> Timing:
+    """Timings of a fixed compiled loop lasting about ``seconds``: what the machine alone adds.
+
+    Any spread here (p99 / median) is the shared machine's (frequency, neighbours on the
+    same core, hypervisor), not a solver's: it is the floor for the solvers' p99 / median.
+    """
+    n = 1000
+    _fixed_work(n)
+    while True:  # calibrate n so that one call lasts about `seconds`
+        t0 = time.perf_counter()
+        _fixed_work(n)
+        elapsed = time.perf_counter() - t0
+        if elapsed >= 0.1 * seconds:
+            n = max(1, int(n * seconds / elapsed))
+            break
+        n *= 2
+    timing, _ = time_calls(lambda: _fixed_work(n), calls)
+    return timing

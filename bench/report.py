@@ -38,6 +38,8 @@ class Report:
     node_latency: str = ""
     kernel_parts: dict[str, float] = field(default_factory=dict)
     """CPU seconds per call of the pieces of the compiled kernel (profiling.kernel_parts)."""
+    noise: Timing | None = None
+    """A fixed compiled loop as long as the homotopy's Fig. 1 median (machine.noise_floor)."""
 
 
 def ms(seconds: float) -> str:
@@ -283,6 +285,16 @@ def _fit_text(rows: list[ScalingRow]) -> str:
     return "Straight-line fit of the CPU medians: " + "; ".join(parts) + "."
 
 
+def _noise_text(noise: Timing | None) -> str:
+    """The machine's own spread over calls as long as a homotopy solve."""
+    if noise is None or not noise.n:
+        return "Noise floor not measured."
+    return (
+        f"Noise floor of the machine in this run: a fixed compiled loop of the same length "
+        f"({ms(noise.median)} ms, {noise.n} calls) has p99/median {noise.spread:.2f}"
+    )
+
+
 def _spread(t: Timing) -> str:
     return f"{t.spread:.2f}" if t.n else "- (no calls)"
 
@@ -323,7 +335,7 @@ def _target_checks(report: Report) -> list[tuple[str, bool]]:
         f"Without the first call of each block ({BLOCKS} blocks per case; that call runs with the caches left by "
         f"the other solvers): Fig. 1 {_spread(fig1.within_blocks)}, worst seed case "
         f"{_spread(max((r.timing.within_blocks for r in seed_h), key=lambda t: t.spread if t.n else 0.0))}; "
-        f"first calls / median: Fig. 1 {_first_call_ratio(fig1)}"
+        f"first calls / median: Fig. 1 {_first_call_ratio(fig1)}. {_noise_text(report.noise)}"
     )
     return [
         (median_text, max(worst_median, env_h.median) <= TARGET_MEDIAN),

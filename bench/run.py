@@ -22,7 +22,7 @@ from pathlib import Path
 import numpy as np
 from cases import envelope_cases, seed_cases
 from harness import run_cases
-from machine import load_text, machine_info
+from machine import load_text, machine_info, noise_floor
 from profiling import breakdown, cprofile_top, kernel_parts
 from report import NODE_MISSING, Report, node_section, to_json, write_outputs
 from scaling import reference, run_scaling
@@ -131,11 +131,13 @@ def run(config: Config, command: str) -> Report:
     prof = breakdown(fig1, rounds=config.profile_solves)
     top, total = cprofile_top(fig1, solves=config.profile_solves)
     kernel = kernel_parts(fig1, calls=20 * config.profile_solves)
+    fig1_median = next(r for r in seed if r.solver == "homotopy").timing.median
+    noise = noise_floor(fig1_median, calls=config.seed_repeats["homotopy"])
     node = node_latency(config.node_seconds) if config.node_seconds else "Not run (--quick)."
     machine = machine_info()
     machine["load average (1, 5, 15 min) at start"] = load_start
     machine["load average at end"] = load_text()
-    return Report(command, machine, warm, seed, env, scal, ref, prof, top, total, node, kernel)
+    return Report(command, machine, warm, seed, env, scal, ref, prof, top, total, node, kernel, noise)
 
 
 def main(argv: list[str] | None = None) -> int:
