@@ -129,10 +129,12 @@ KERNEL_PARTS = (
 )
 
 
-def kernel_parts(case: Case, nodes: int = 100, calls: int = 2000, rounds: int = 5) -> dict[str, float]:
+def kernel_parts(case: Case, nodes: int = 100, calls: int = 2000, rounds: int = 9) -> dict[str, float]:
     """CPU seconds per call of the pieces of ``_linear.linear_solve``, each repeated in compiled code.
 
-    "rest" is what the whole solve takes beyond its pieces (the fallback is not one of them).
+    The least time over ``rounds`` blocks of ``calls`` calls (what the piece costs when the
+    shared machine leaves it alone; a burst of other work inflates single blocks). "rest" is
+    what the whole solve takes beyond its pieces (the fallback is not one of them).
     """
     problem, z, b = _start(case, nodes)
     zn, (lam3, lam4) = split(z, nodes)
@@ -145,7 +147,7 @@ def kernel_parts(case: Case, nodes: int = 100, calls: int = 2000, rounds: int = 
         def block(p: int = part) -> None:
             _repeat_parts(calls, p, psi, lam3, lam4, b, h, work, out)
 
-        med[name] = float(np.median([_per_call(block, 1) for _ in range(rounds)])) / calls
+        med[name] = min(_per_call(block, 1) for _ in range(rounds)) / calls
     named = sum(med[name] for name in KERNEL_PARTS[1:-1])
     med["rest (calls, checks)"] = med[KERNEL_PARTS[0]] - named
     return med

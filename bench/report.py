@@ -457,7 +457,7 @@ def _kernel_text(report: Report) -> str:
     rows = [[k, f"{1e6 * v:.2f}", f"{100 * v / whole:.0f} %"] for k, v in parts.items()]
     return (
         "Inside `_linear.linear_solve` (N = 100: 404 reduced unknowns), each piece repeated in compiled code, "
-        "CPU time per call:\n\n" + table(["piece", "us per call", "share of the solve"], rows)
+        "CPU time per call (least over blocks):\n\n" + table(["piece", "us per call", "share of the solve"], rows)
     )
 
 
