@@ -278,25 +278,11 @@ def _dense_solve(a, u) -> bool:  # noqa: ANN001
     answer is not finite.
     """
     n = u.shape[0]
-    col_scale = np.empty(n)
+    row_scale, col_scale = np.empty(n), np.empty(n)
+    if not (_scale_rows(a, row_scale) and _scale_rows(a.T, col_scale)):
+        return False
     for i in range(n):
-        s = 0.0
-        for c in range(n):
-            s = max(s, abs(a[i, c]))
-        if not s > 0.0:
-            return False
-        for c in range(n):
-            a[i, c] /= s
-        u[i] /= s
-    for c in range(n):
-        s = 0.0
-        for i in range(n):
-            s = max(s, abs(a[i, c]))
-        if not s > 0.0:
-            return False
-        col_scale[c] = s
-        for i in range(n):
-            a[i, c] /= s
+        u[i] /= row_scale[i]
     for j in range(n):
         p = j
         for i in range(j + 1, n):
@@ -321,6 +307,21 @@ def _dense_solve(a, u) -> bool:  # noqa: ANN001
     for j in range(n):
         u[j] /= col_scale[j]
     return bool(np.all(np.isfinite(u)))
+
+
+@numba.njit(cache=True, nogil=True)
+def _scale_rows(a, scale) -> bool:  # noqa: ANN001
+    """Divide each row of a by its max-norm, kept in ``scale``; False if a row is zero (or nan)."""
+    for i in range(a.shape[0]):
+        s = 0.0
+        for c in range(a.shape[1]):
+            s = max(s, abs(a[i, c]))
+        if not s > 0.0:
+            return False
+        scale[i] = s
+        for c in range(a.shape[1]):
+            a[i, c] /= s
+    return True
 
 
 @numba.njit(cache=True, nogil=True)

@@ -240,6 +240,28 @@ def test_large_costates_take_the_pivoted_lu():
         assert fell_back == expect_fallback
 
 
+def test_dense_solve_of_the_matching_system():
+    """The 6 x 6 solve against numpy, with columns of very different scales (as lam and g
+    are), and a singular system (a zero column, a rank-deficient pair) rejected."""
+    rng = np.random.default_rng(13)
+    d = np.logspace(-4, 4, 6)
+    for _ in range(20):
+        base = rng.normal(size=(6, 6))  # cond 1e1-1e3; a = base diag(d) has cond ~1e8 and more
+        x = rng.normal(size=6) / d
+        b = base @ (d * x)
+        got = b.copy()
+        assert _linear._dense_solve(base * d, got)
+        # the column scaling undoes d: the error is that of solving with base
+        bound = 1e-14 * np.linalg.cond(base) * np.abs(d * x).max()
+        assert np.abs(d * (got - x)).max() <= bound
+    a = rng.normal(size=(6, 6))
+    zero_col, rank5 = a.copy(), a.copy()
+    zero_col[:, 4] = 0.0
+    rank5[:, 5] = 2.0 * rank5[:, 1]
+    for singular in (zero_col, rank5):
+        assert not _linear._dense_solve(singular, np.ones(6))
+
+
 def test_singular_jacobian_is_reported_not_solved():
     """psi = 0 at every node (a straight line on the centreline): the x-quadrature row and
     the lam3 column vanish. Shooting gives way to the LU, which reports the singularity."""
