@@ -905,5 +905,11 @@ def test_short_soak(spawn_ros, ros_node):
     assert growth < SOAK_RSS_GROWTH
     assert result.missed <= SOAK_MISSED * result.expected_periods, (result.missed, result.gap_report())
     assert np.max(result.gaps) < SOAK_MAX_GAP, result.gap_report()
-    assert result.bad_commands == 0 and result.statuses.get(OK, 0) >= 0.8 * len(result.command_stamps)
+    # Every 20th state is tagged invalid (to count deliveries), so a command issued while the
+    # latest state is a tagged one says INVALID_INPUT, still from the plan in force. How often
+    # depends on callback timing: ~1 % here, 43 % in one loaded CI run (a rejection also
+    # publishes /diagnostics, so the timer is more often due right after one). Both statuses
+    # follow the plan; any other (STALE, NO_PLAN, a failed replan) must stay rare.
+    following = result.statuses.get(OK, 0) + result.statuses.get(INVALID_INPUT, 0)
+    assert result.bad_commands == 0 and following >= 0.8 * len(result.command_stamps), result.statuses
     assert time.monotonic() - t_start < 75.0
