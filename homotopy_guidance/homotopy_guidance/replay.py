@@ -21,7 +21,9 @@ Offline (``--offline``) these calls are made directly, no DDS. Live, the replay 
 ``--no-spawn``). The node plans on a worker thread that is woken by every accepted sample and by
 an idle timeout (0.5 s real time) and plans only the latest due sample. A mirror ``Guidance`` in
 the replay runs the schedule one step ahead, and the replay paces the node so that its worker can
-only see the (clock, latest sample) pairs the mirror saw:
+only see the (clock, latest sample) pairs the mirror saw. Before the first sample a pre-roll
+starts the node's clock on the command grid (up to 0.5 s of bag time earlier) and waits for its
+first ``bank_command``; then, for each sample ``k``:
 
 1. If the mirror says the latest sample becomes due by time alone at ``t_k``, first give the node
    ``SETTLE`` real seconds to take the samples still in flight (the node's sensor-data
@@ -84,6 +86,8 @@ from homotopy_guidance.planner import (
 NS = 1_000_000_000
 SETTLE = 0.03
 """Live: real seconds given to the node to take the samples in flight before a time-triggered replan."""
+PREROLL_STEP_WAIT = 0.5
+"""Live: real seconds without a command before the pre-roll clock moves to the next grid point."""
 
 
 # ------------------------------------------------------------------------------ parameters
@@ -623,16 +627,26 @@ class LockStep:
                             f"within {self.timeout:g} s")
 
     def preroll(self, t0_ns: int) -> None:
-        """Start the node's clock (and command timer) on the command grid before the first sample."""
+        """Start the node's clock (and command timer) on the command grid before the first sample.
+
+        The node starts its command timer on activation, one period after its clock: a node
+        that saw the first pre-roll /clock before it was active ticks first one grid point
+        later. So while no command comes, the clock steps along the grid every
+        PREROLL_STEP_WAIT, staying before the first sample.
+        """
         period = round(NS / self.rate)
         t_pre = max((t0_ns - NS // 2) // period * period, period)
         if t_pre >= t0_ns:
             return
         link, end = self.link, time.monotonic() + self.timeout
+        step_at = time.monotonic() + PREROLL_STEP_WAIT
         while not link.spin_until(lambda: link.last_command_ns >= 0, 0.05, self.proc):
-            if time.monotonic() > end:
+            now = time.monotonic()
+            if now > end:
                 raise LiveError(f"the node published no bank_command after /clock {t_pre * 1e-9:.3f} s within "
                                 f"{self.timeout:g} s (not active? use_sim_time not set?)")
+            if now > step_at and t_pre + period < t0_ns:
+                t_pre, step_at = t_pre + period, now + PREROLL_STEP_WAIT
             link.publish_clock(t_pre)
         self.prev_ns = t_pre
 

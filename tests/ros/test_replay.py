@@ -289,6 +289,43 @@ def test_running_node_and_odometry_input(tmp_path, capsys, spawn_ros, ros_env):
     assert len(live) == len(off) >= 2 and replay.plans_equal(live, off, tol=1e-9) == ""
 
 
+def test_a_node_activated_after_the_first_clock_is_still_replayed(tmp_path, spawn_ros, ros_env, ros_node):
+    """The pre-roll race: a node that sees the replay's first /clock while still inactive
+    starts its command timer one grid point later (timer reset on activation). The pre-roll
+    must step its clock along the grid, not wait at the first point (which once deadlocked
+    a loaded CI run for the 30 s timeout)."""
+    from lifecycle_msgs.msg import Transition
+    from lifecycle_msgs.srv import ChangeState
+    from rosgraph_msgs.msg import Clock
+
+    node_params = replay.node_params_file(replay.params_from_file(params("tight")), tmp_path / "node.yaml")
+    namespace = replay.unique_namespace("test_replay")
+    node = spawn_ros("homotopy_guidance_node", "--ros-args", "-p", "use_sim_time:=true", "-p", "autostart:=false",
+                     "--params-file", str(node_params), *replay.node_remaps(namespace))
+    change = ros_node.node.create_client(ChangeState, f"{namespace}/homotopy_guidance/change_state")
+
+    def transition(t: int) -> None:
+        assert ros_node.call(change, ChangeState.Request(transition=Transition(id=t)), 60.0, [node]).success
+
+    transition(Transition.TRANSITION_CONFIGURE)  # subscribed, timers created but not started
+    clocks = ros_node.collect(Clock, f"{namespace}/clock", qos=10)
+    exe = shutil.which("homotopy_guidance_replay", path=ros_env.get("PATH"))
+    proc = subprocess.Popen([exe, str(FIXTURES / "tight"), "--no-spawn", "--namespace", namespace, "--params",
+                             params("tight"), "--rate", "0", "--quiet", "--timeout", "10", "--out",
+                             str(tmp_path / "live")], env=ros_env, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            text=True)
+    try:
+        ros_node.spin_until(lambda: clocks, 60.0, "the replay's pre-roll /clock", [node])
+        ros_node.spin_for(0.5)  # the node has seen that clock too
+        transition(Transition.TRANSITION_ACTIVATE)
+        out, err = proc.communicate(timeout=300)
+    finally:
+        proc.kill()
+    node.check_alive()
+    assert proc.returncode == 0, err[-4000:] + node.output()[-3000:]
+    assert len(bags.read_topic(tmp_path / "live", "approach_path")) >= 2
+
+
 def test_a_node_that_plans_differently_is_reported(tmp_path, spawn_ros, ros_env):
     """A running node with another replan period than --params: the lock-step notices (exit 1),
     and the output bag keeps what was recorded."""
