@@ -25,7 +25,6 @@ import bisect
 import json
 import math
 import os
-import signal
 import subprocess
 import sys
 import time
@@ -33,6 +32,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
+from homotopy_guidance.processes import stop_process_group
 
 STATE_RATE = 50.0
 AIRSPEED = 60.0
@@ -175,19 +175,6 @@ def _spawn(args: list[str], log: Path) -> subprocess.Popen:
         )
 
 
-def _stop(proc: subprocess.Popen) -> int:
-    """SIGINT the node's process group (it is ours), then SIGTERM, SIGKILL."""
-    for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGKILL):
-        if proc.poll() is not None:
-            break
-        os.killpg(proc.pid, sig)
-        try:
-            proc.wait(5.0)
-        except subprocess.TimeoutExpired:
-            continue
-    return proc.wait()
-
-
 def measure(config: str, extra: list[str], seconds: float, log: Path) -> Measurement:
     """Spawn the node with ``extra`` parameters, wait for its first plan, record for ``seconds``."""
     import rclpy
@@ -210,7 +197,7 @@ def measure(config: str, extra: list[str], seconds: float, log: Path) -> Measure
         while time.monotonic() < end:
             executor.spin_once(timeout_sec=0.01)
     finally:
-        _stop(proc)
+        stop_process_group(proc)
         executor.shutdown()
         probe.node.destroy_node()
         rclpy.try_shutdown()

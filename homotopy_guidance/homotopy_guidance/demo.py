@@ -12,11 +12,12 @@ import argparse
 import math
 import os
 import shutil
-import signal
 import subprocess
 import sys
 import time
 from pathlib import Path
+
+from homotopy_guidance.processes import stop_process_group
 
 RUNWAY_LENGTH = 2500.0  # m, drawn only
 SCENARIO = {"x": 0.0, "y": 4000.0, "altitude": 800.0, "heading": math.pi, "airspeed": 65.0}
@@ -42,17 +43,6 @@ def start_node(log: Path) -> subprocess.Popen:
     for name, value in NODE_PARAMS.items():
         args += ["-p", f"{name}:={value}"]
     return subprocess.Popen(args, stdout=log.open("wb"), stderr=subprocess.STDOUT, start_new_session=True)
-
-
-def stop_node(proc: subprocess.Popen) -> None:
-    for sig in (signal.SIGINT, signal.SIGKILL):
-        if proc.poll() is not None:
-            return
-        os.killpg(proc.pid, sig)
-        try:
-            proc.wait(10.0)
-        except subprocess.TimeoutExpired:
-            continue
 
 
 def fly(proc: subprocess.Popen, timeout: float) -> tuple[object, list]:
@@ -150,7 +140,7 @@ def main(argv: list[str] | None = None) -> int:
     try:
         plan, commands = fly(proc, args.timeout)
     finally:
-        stop_node(proc)
+        stop_process_group(proc, timeout=10.0)
     print(f"scenario: engine out at ({SCENARIO['x']:.0f}, {SCENARIO['y']:.0f}) m, {SCENARIO['altitude']:.0f} m, "
           f"heading {math.degrees(SCENARIO['heading']):.0f} deg (downwind), {SCENARIO['airspeed']:.0f} m/s; "
           f"runway threshold at the origin, landing east")

@@ -482,18 +482,9 @@ def spawn_node(params_file: str | None, namespace: str = "", log_path: Path | No
 
 def stop_node(proc: Any) -> str:
     """SIGINT, then harder; returns the node's output (for error messages)."""
-    import os
-    import signal
-    import subprocess
+    from homotopy_guidance.processes import stop_process_group
 
-    for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGKILL):
-        if proc.poll() is not None:
-            break
-        try:
-            os.killpg(proc.pid, sig)
-            proc.wait(5.0)
-        except (ProcessLookupError, subprocess.TimeoutExpired):
-            continue
+    stop_process_group(proc)
     proc.log.flush()
     proc.log.seek(0)
     text = proc.log.read().decode(errors="replace")

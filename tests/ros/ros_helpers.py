@@ -8,12 +8,13 @@ from __future__ import annotations
 
 import os
 import shutil
-import signal
 import subprocess
 import sys
 import time
 from collections.abc import Callable, Iterable, Mapping
 from pathlib import Path
+
+from homotopy_guidance.processes import stop_process_group
 
 DEFAULT_TIMEOUT = 20.0  # s; DDS discovery on localhost takes well under a second
 
@@ -79,20 +80,9 @@ class RosProcess:
 
     def stop(self, timeout: float = 5.0) -> int:
         """SIGINT (clean rclpy shutdown), then SIGTERM, then SIGKILL; returns the exit code."""
-        for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGKILL):
-            if not self.alive():
-                break
-            try:
-                os.killpg(self.popen.pid, sig)
-            except ProcessLookupError:
-                break
-            try:
-                self.popen.wait(timeout)
-            except subprocess.TimeoutExpired:
-                continue
-        self.popen.wait()
+        code = stop_process_group(self.popen, timeout)
         self._log.close()
-        return self.popen.returncode
+        return code
 
 
 def spin_until(executor, predicate: Callable[[], object], timeout: float = DEFAULT_TIMEOUT,
