@@ -577,6 +577,7 @@ def test_command_timer_keeps_its_rate_while_planning(spawn_ros, ros_node):
     busy = sum(p.solve_time for p in plans) / window
     gaps = np.diff(stamps)
     stats = f"{len(plans)} plans, busy {busy:.0%}, gaps p50/p95/max {np.percentile(gaps, [50, 95, 100])} s"
+    print(f"\n{stats}")  # pytest -s shows it
     # The planner really was busy: solves alone took 31-33 % of the window (measured), the
     # conversion of each 1601-pose plan to messages comes on top.
     assert len(plans) >= 20 and busy > 0.2, stats
