@@ -16,8 +16,6 @@ sparse Jacobian form above is kept as the reference the tests compare against.
 
 from __future__ import annotations
 
-import functools
-
 import numpy as np
 
 from . import _kernels
@@ -26,14 +24,11 @@ from .layout import LAM1, LAM2, N_GLOBAL, NODE_VARS
 from .problem import ApproachProblem
 
 
-@functools.lru_cache(maxsize=8)
 def costate_columns(nodes: int) -> np.ndarray:
-    """Indices in z of Lambda: lam1_k, lam2_k at every node, then lam3, lam4 (read-only, cached)."""
+    """Indices in z of Lambda: lam1_k, lam2_k at every node, then lam3, lam4."""
     node = NODE_VARS * np.arange(nodes + 1)[:, None] + np.array([LAM1, LAM2])
     glob = NODE_VARS * (nodes + 1) + np.arange(N_GLOBAL)
-    cols = np.concatenate((node.ravel(), glob))
-    cols.flags.writeable = False
-    return cols
+    return np.concatenate((node.ravel(), glob))
 
 
 def estimate_costates(z: np.ndarray, problem: ApproachProblem) -> np.ndarray:
