@@ -12,12 +12,12 @@ from dataclasses import dataclass
 import numba
 import numpy as np
 from cases import Case
-from homotopy_core.approach import DEFAULT_OPTIONS, _continue, straight_line_guess
+from homotopy_core.approach import straight_line_guess
 from homotopy_core.costate import estimate_costates
 from homotopy_core.discretisation import residual
 from homotopy_core.layout import PSI, split
 
-from homotopy_core import ApproachProblem, _linear, linear_solve_count, solve_approach
+from homotopy_core import ApproachProblem, _kernels, _linear, linear_solve_count, solve_approach
 
 
 @dataclass
@@ -73,12 +73,13 @@ def breakdown(case: Case, nodes: int = 100, rounds: int = 200) -> Breakdown:
     """
     problem, z0, b = _start(case, nodes)
     history = np.empty((0, 2, nodes + 1))
+    start = (problem.kappa0, problem.psi0, problem.x0, problem.y0)
     work, out = _linear.workspace(nodes), np.empty_like(z0)
     psi, (lam3, lam4) = np.ascontiguousarray(split(z0, nodes)[0][:, PSI]), split(z0, nodes)[1]
     count = linear_solve_count()
     parts: dict[str, Callable[[], object]] = {
         "solve": lambda: solve_approach(case.x0, case.y0, case.psi0, case.rf, nodes=nodes),
-        "homotopy": lambda: _continue(z0, problem, DEFAULT_OPTIONS, history),
+        "homotopy": lambda: _kernels.homotopy_unpacked(z0.copy(), *start, case.rf, 20, 2, history),
         "linear_solve": lambda: _repeat_linear_solve(count, psi, lam3, lam4, b, case.rf / nodes, work, out),
         "costate": lambda: estimate_costates(straight_line_guess(problem), problem),
     }

@@ -51,5 +51,9 @@ __all__ = [
 
 
 def warm_up(nodes: int = 100) -> None:
-    """Compile the kernels and touch every code path once (call before real-time use)."""
-    solve(ApproachProblem(-1.0, -0.5, 2.0, 2.0, nodes), HomotopyOptions(steps=1, newton_steps=1))
+    """Compile the kernels and touch every code path once (call before real-time use).
+
+    One solve from the straight line and one warm-started from it (its own compiled entry).
+    """
+    problem, options = ApproachProblem(-1.0, -0.5, 2.0, 2.0, nodes), HomotopyOptions(steps=1, newton_steps=1)
+    solve(problem, options, guess=solve(problem, options))

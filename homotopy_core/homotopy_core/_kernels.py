@@ -101,13 +101,6 @@ def estimate_costates(z, h) -> int:  # noqa: ANN001
 
 
 @numba.njit(cache=True, nogil=True)
-def straight_line_with_costates(kappa0, psi0, x0, y0, bump, rf, nodes) -> tuple:  # noqa: ANN001
-    """:func:`straight_line` then :func:`estimate_costates` in one call: (code, z0)."""
-    z = straight_line(kappa0, psi0, x0, y0, bump, nodes)
-    return estimate_costates(z, rf / nodes), z
-
-
-@numba.njit(cache=True, nogil=True)
 def costate_least_squares(psi, kappa, h, ab, rhs, piv, out) -> int:  # noqa: ANN001
     """Least-squares costates for given states (seed Eq. 16-17), via normal equations.
 
@@ -241,6 +234,32 @@ def homotopy_unpacked(z, kappa0, psi0, x0, y0, rf, steps, newton_steps, history)
     nodes = (z.shape[0] - N_GLOBAL) // NODE_VARS - 1
     code, solves, fallbacks, f = homotopy(z, kappa0, psi0, x0, y0, rf / nodes, steps, newton_steps, history)
     return code, solves, fallbacks, unpack(z, f, rf)
+
+
+@numba.njit(cache=True, nogil=True)
+def solve_from_line(kappa0, psi0, x0, y0, bump, rf, nodes, steps, newton_steps, history) -> tuple:  # noqa: ANN001
+    """A cold start in one call: :func:`straight_line`, :func:`estimate_costates`, :func:`homotopy_unpacked`.
+
+    One compiled call instead of three steps with Python between them: a solve that runs
+    after other work (its caches cold) pays the dispatch and the interpreter once.
+
+    Returns
+    -------
+    (guess_code, code, solves, fallbacks, unpacked)
+        guess_code is SOLVED, the costate estimate's SINGULAR_BAND or SINGULAR_SCHUR, or
+        NON_FINITE for a non-finite guess; unless it is SOLVED nothing was iterated
+        (code = guess_code, no solves, unpacked of the guess with f = nan). The rest as
+        :func:`homotopy_unpacked`.
+    """
+    z = straight_line(kappa0, psi0, x0, y0, bump, nodes)
+    guess_code = estimate_costates(z, rf / nodes)
+    if guess_code == SOLVED and not np.isfinite(z).all():
+        guess_code = NON_FINITE
+    if guess_code != SOLVED:
+        f = np.full(N_BC * 2 + NODE_VARS * nodes, np.nan)
+        return guess_code, guess_code, 0, 0, unpack(z, f, rf)
+    code, solves, fallbacks, unpacked = homotopy_unpacked(z, kappa0, psi0, x0, y0, rf, steps, newton_steps, history)
+    return guess_code, code, solves, fallbacks, unpacked
 
 
 @numba.njit(cache=True, nogil=True)

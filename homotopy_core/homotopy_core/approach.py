@@ -5,8 +5,12 @@ Pipeline (each step a short function below)::
     initial guess z0 (straight line, or a previous solution re-gridded)
       -> costates by least squares (Eq. 17) when the guess has none
       -> f0 = f(z0), RK4 over alpha in [0, 1] of dz/dalpha = -J(z)^-1 f0 (Eq. 15)
-         and a fixed number of Newton corrections, in one compiled call
+         and a fixed number of Newton corrections
       -> ApproachResult (status, never an exception)
+
+From the straight line all but the checks and the result object is one compiled call
+(``_kernels.solve_from_line``); from a previous solution the re-gridding is numpy and
+the rest one compiled call (``_kernels.homotopy_unpacked``).
 """
 
 from __future__ import annotations
@@ -111,7 +115,7 @@ def regrid_guess(previous: ApproachResult, problem: ApproachProblem, length_scal
 
 
 class _Run(NamedTuple):
-    """What the compiled homotopy returns (see _kernels.homotopy_unpacked)."""
+    """What a compiled solve returns (see _kernels.homotopy_unpacked)."""
 
     status: SolveStatus
     linear_solves: int
@@ -126,15 +130,17 @@ _STATUS_OF_CODE = {
     SINGULAR_SCHUR: SolveStatus.SINGULAR_JACOBIAN,
     _kernels.NON_FINITE: SolveStatus.NON_FINITE,
 }
+_GUESS_FAILURES = {
+    SINGULAR_BAND: (SolveStatus.SINGULAR_JACOBIAN, "singular normal equations of the costate estimate"),
+    SINGULAR_SCHUR: (SolveStatus.SINGULAR_JACOBIAN, "singular normal equations of the costate estimate"),
+    _kernels.NON_FINITE: (SolveStatus.NON_FINITE, "non-finite initial guess"),
+}
 
 
-def _continue(z0: np.ndarray, problem: ApproachProblem, options: HomotopyOptions, history: np.ndarray) -> _Run:
-    """RK4 over alpha (Eq. 15), Newton, and the result arrays: one compiled call on a copy of z0."""
-    p = problem
-    code, solves, fallbacks, unpacked = _kernels.homotopy_unpacked(
-        z0.copy(), p.kappa0, p.psi0, p.x0, p.y0, p.rf, options.steps, options.newton_steps, history
-    )
-    return _Run(_STATUS_OF_CODE[code], int(solves), int(fallbacks), unpacked)
+@functools.lru_cache(maxsize=8)
+def _no_history(nodes: int) -> np.ndarray:
+    """The empty (0, 2, N + 1) history array of a solve that records nothing (never written)."""
+    return np.empty((0, 2, nodes + 1))
 
 
 def _result(
@@ -233,21 +239,26 @@ def solve(
     reason = problem.infeasible_reason()
     if reason:
         return _failed(problem, SolveStatus.INFEASIBLE, reason)
+    p = problem
+    history = np.empty((options.steps + 1, 2, p.nodes + 1)) if record else _no_history(p.nodes)
+    steps, newton_steps = options.steps, options.newton_steps
     if guess is None:
-        p = problem
-        code, z0 = _kernels.straight_line_with_costates(p.kappa0, p.psi0, p.x0, p.y0, heading_bump(p), p.rf, p.nodes)
-        if code != SOLVED:
-            return _failed(problem, SolveStatus.SINGULAR_JACOBIAN, "singular normal equations of the costate estimate")
+        guess_code, code, solves, fallbacks, unpacked = _kernels.solve_from_line(
+            p.kappa0, p.psi0, p.x0, p.y0, heading_bump(p), p.rf, p.nodes, steps, newton_steps, history
+        )
+        if guess_code != SOLVED:
+            return _failed(problem, *_GUESS_FAILURES[guess_code])
         costate_solves = 1
     else:
         z0 = regrid_guess(guess, problem, guess_length_scale)
+        if not np.isfinite(z0).all():
+            return _failed(problem, SolveStatus.NON_FINITE, "non-finite initial guess")
+        code, solves, fallbacks, unpacked = _kernels.homotopy_unpacked(
+            z0, p.kappa0, p.psi0, p.x0, p.y0, p.rf, steps, newton_steps, history
+        )
         costate_solves = 0
-    if not np.isfinite(z0).all():
-        return _failed(problem, SolveStatus.NON_FINITE, "non-finite initial guess")
-    history = np.empty((options.steps + 1 if record else 0, 2, problem.nodes + 1))
-    return _result(
-        problem, options, _continue(z0, problem, options, history), costate_solves, history if record else None
-    )
+    run = _Run(_STATUS_OF_CODE[code], int(solves), int(fallbacks), unpacked)
+    return _result(problem, options, run, costate_solves, history if record else None)
 
 
 def solve_approach(

@@ -309,6 +309,16 @@ def test_bad_options_are_invalid_input(kwargs):
     _assert_failed(solve_approach(*FIG1, **kwargs), SolveStatus.INVALID_INPUT)
 
 
+@pytest.mark.parametrize("scale", [1e155, 1e300], ids=["h2-overflows", "h-huge"])
+def test_overflowing_costate_estimate_is_reported(scale):
+    """Finite data at a scale where the normal equations overflow (h**2 = inf): the costate
+    estimate fails inside the compiled cold start, and the result says so, unsolved."""
+    res = solve_approach(-scale, 0.5, 2.0, 10.0 * scale)
+    _assert_failed(res, SolveStatus.SINGULAR_JACOBIAN)
+    assert "costate estimate" in res.message
+    assert res.linear_solves == res.costate_solves == 0
+
+
 def test_non_finite_guess_is_reported():
     failed = solve_approach(math.nan, Y0, PSI_RIGHT, 2.0)
     res = solve(ApproachProblem(*FIG1), guess=failed)
