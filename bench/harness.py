@@ -4,9 +4,8 @@ from __future__ import annotations
 
 import gc
 import math
-import resource
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -22,24 +21,12 @@ class Timing:
     samples: list[float] = field(default_factory=list)
     cpu: list[float] = field(default_factory=list)
     """CPU time of this process per call: excludes time the shared machine ran other jobs."""
-    preempted: list[bool] = field(default_factory=list)
-    """Whether the thread was involuntarily switched out during the call."""
     block_start: list[bool] = field(default_factory=list)
     """Whether the call was the first of its block (right after the other solvers ran)."""
-
-    def _subset(self, keep: list[int]) -> Timing:
-        pick = [self.samples[i] for i in keep], [self.cpu[i] for i in keep]
-        return Timing(*pick, [self.preempted[i] for i in keep], [self.block_start[i] for i in keep])
-
-    @property
-    def undisturbed(self) -> Timing:
-        """The calls during which the scheduler never switched this thread out."""
-        return self._subset([i for i, p in enumerate(self.preempted) if not p])
-
-    @property
-    def within_blocks(self) -> Timing:
-        """The calls that were not the first of their block (caches warm from the same solver)."""
-        return self._subset([i for i, first in enumerate(self.block_start) if not first])
+    baseline: list[float] = field(default_factory=list)
+    """Per call, the mean wall time of the baseline calls just before and just after it (or empty)."""
+    baseline_calls: list[float] = field(default_factory=list)
+    """Every baseline call's own wall time (one more per block than calls)."""
 
     @property
     def median(self) -> float:
@@ -60,14 +47,36 @@ class Timing:
 
     @property
     def cpu_spread(self) -> float:
-        """p99 / median of the CPU times (the solver's own variability)."""
-        if not self.cpu:
-            return math.nan
-        return float(np.percentile(self.cpu, 99) / np.median(self.cpu))
+        """p99 / median of the CPU times."""
+        return _spread(self.cpu)
+
+    @property
+    def relative_spread(self) -> float:
+        """p99 / median of each call's time over its neighbouring baseline calls' (NaN without a baseline).
+
+        A slow spell of the shared machine slows the call and its baselines alike and
+        cancels; what the call adds (its own variable work, its cold caches) and any
+        disturbance shorter than a call remain.
+        """
+        return _spread(np.divide(self.samples, self.baseline)) if self.baseline else math.nan
+
+    @property
+    def baseline_spread(self) -> float:
+        """p99 / median of the baseline calls themselves: the machine's own spread (NaN without)."""
+        return _spread(self.baseline_calls)
 
     @property
     def n(self) -> int:
         return len(self.samples)
+
+    def extend(self, other: Timing) -> None:
+        """Append another block's calls."""
+        for name in ("samples", "cpu", "block_start", "baseline", "baseline_calls"):
+            getattr(self, name).extend(getattr(other, name))
+
+
+def _spread(values: Sequence[float] | np.ndarray) -> float:
+    return float(np.percentile(values, 99) / np.median(values)) if len(values) else math.nan
 
 
 @dataclass
@@ -88,40 +97,56 @@ class Run:
         return self.answer.converged and not self.verdict.ok
 
 
-def time_calls(fn: Callable[[], Answer], repeats: int) -> tuple[Timing, Answer]:
-    """Call ``fn`` ``repeats`` times; wall and CPU clocks and preemptions around each call only (GC left on)."""
+def time_calls(
+    fn: Callable[[], Answer], repeats: int, baseline: Callable[[], object] | None = None
+) -> tuple[Timing, Answer]:
+    """Call ``fn`` ``repeats`` times; wall and CPU clocks around each call only (GC left on).
+
+    With a ``baseline`` (a fixed compiled loop about as long as a call, see
+    machine.baseline_loop) it runs before the first call and after every call, so that
+    each call has a baseline just before and just after it: the machine's speed then.
+    """
     timing = Timing()
     answer = None
+    before = wall_time(baseline) if baseline else math.nan
+    if baseline:
+        timing.baseline_calls.append(before)
     for _ in range(repeats):
-        s0 = _preemptions()
         c0, t0 = time.process_time(), time.perf_counter()
         answer = fn()
         t1, c1 = time.perf_counter(), time.process_time()
-        timing.preempted.append(_preemptions() > s0)
         timing.block_start.append(not timing.samples)
         timing.samples.append(t1 - t0)
         timing.cpu.append(c1 - c0)
+        if baseline:
+            after = wall_time(baseline)
+            timing.baseline.append(0.5 * (before + after))
+            timing.baseline_calls.append(after)
+            before = after
     return timing, answer
 
 
-_RUSAGE = getattr(resource, "RUSAGE_THREAD", resource.RUSAGE_SELF)
-
-
-def _preemptions() -> int:
-    """Involuntary context switches of this thread so far (the scheduler ran something else)."""
-    return resource.getrusage(_RUSAGE).ru_nivcsw
+def wall_time(fn: Callable[[], object]) -> float:
+    """Wall-clock seconds of one call of ``fn``."""
+    t0 = time.perf_counter()
+    fn()
+    return time.perf_counter() - t0
 
 
 BLOCKS = 5
 """Repeats of a case are split into this many rounds of [solver 1 block, solver 2 block, ...]."""
 
 
-def run_case(case: Case, solvers: dict, repeats: dict[str, int], blocks: int = BLOCKS) -> list[Run]:
+def run_case(
+    case: Case, solvers: dict, repeats: dict[str, int], blocks: int = BLOCKS, baselines: dict | None = None
+) -> list[Run]:
     """Each solver on ``case`` in turn, in ``blocks`` rounds (so slow drifts of the machine's load hit all alike).
 
-    Within a round a solver's calls are back to back; a solver with fewer repeats than
-    rounds runs in the first rounds only.
+    Within a round a solver's calls are back to back (each between two baseline calls if
+    ``baselines`` names one for the solver); a solver with fewer repeats than rounds runs
+    in the first rounds only.
     """
+    baselines = baselines or {}
     timings = {name: Timing() for name in solvers}
     answers: dict[str, Answer] = {}
     for b in range(blocks):
@@ -132,11 +157,8 @@ def run_case(case: Case, solvers: dict, repeats: dict[str, int], blocks: int = B
             if count == 0:
                 continue
             gc.collect()
-            timing, answers[name] = time_calls(lambda s=solver: s.solve(case), count)
-            timings[name].samples += timing.samples
-            timings[name].cpu += timing.cpu
-            timings[name].preempted += timing.preempted
-            timings[name].block_start += timing.block_start
+            timing, answers[name] = time_calls(lambda s=solver: s.solve(case), count, baselines.get(name))
+            timings[name].extend(timing)
     runs = [Run(case, name, timings[name], answers[name], verify(case, answers[name])) for name in solvers]
     _set_gaps(runs)
     return runs
@@ -151,11 +173,13 @@ def _set_gaps(runs: list[Run]) -> None:
         r.gap = (c - best) / abs(best) if math.isfinite(c) and math.isfinite(best) else math.nan
 
 
-def run_cases(cases: list[Case], solvers: dict, repeats: dict[str, int], progress: bool = True) -> list[Run]:
+def run_cases(
+    cases: list[Case], solvers: dict, repeats: dict[str, int], progress: bool = True, baselines: dict | None = None
+) -> list[Run]:
     """:func:`run_case` over ``cases``."""
     runs: list[Run] = []
     for i, case in enumerate(cases):
-        runs += run_case(case, solvers, repeats)
+        runs += run_case(case, solvers, repeats, baselines=baselines)
         if progress and (i + 1) % 25 == 0:
             print(f"  ... {i + 1}/{len(cases)} cases", flush=True)
     return runs

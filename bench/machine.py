@@ -1,16 +1,16 @@
-"""Machine and library versions for the report."""
+"""Machine and library versions for the report, and the machine's baseline loop."""
 
 from __future__ import annotations
 
 import datetime
 import os
 import platform
-import time
+from collections.abc import Callable
 from importlib.metadata import PackageNotFoundError, version
 
 import numba
 import numpy as np
-from harness import Timing, time_calls
+from harness import wall_time
 
 
 def _cpu_model() -> str:
@@ -76,21 +76,20 @@ def _fixed_work(n: int) -> float:
     return s
 
 
-def noise_floor(seconds: float, calls: int = 300) -> Timing:
-    """Timings of a fixed compiled loop lasting about ``seconds``: what the machine alone adds.
+def baseline_loop(target: Callable[[], object], calls: int = 50) -> Callable[[], float]:
+    """A fixed compiled loop lasting about as long as the median call of ``target``.
 
-    Any spread here (p99 / median) is the shared machine's (frequency, neighbours on the
-    same core, hypervisor), not a solver's: it is the floor for the solvers' p99 / median.
+    Its work never varies, so any spread in its times (p99 / median) is the shared
+    machine's (frequency, neighbours on the same host, hypervisor); timed next to a
+    solver's calls it tells how fast the machine was at that moment (harness.time_calls).
     """
+    seconds = float(np.median([wall_time(target) for _ in range(calls)]))
     n = 1000
     _fixed_work(n)
     while True:  # calibrate n so that one call lasts about `seconds`
-        t0 = time.perf_counter()
-        _fixed_work(n)
-        elapsed = time.perf_counter() - t0
+        elapsed = wall_time(lambda m=n: _fixed_work(m))
         if elapsed >= 0.1 * seconds:
             n = max(1, int(n * seconds / elapsed))
             break
         n *= 2
-    timing, _ = time_calls(lambda: _fixed_work(n), calls)
-    return timing
+    return lambda: _fixed_work(n)

@@ -19,6 +19,8 @@ LOCAL_OPT_GAP = 1e-3
 TARGET_MEDIAN = 10e-3
 TARGET_RATIO = 7.0
 TARGET_SPREAD = 1.5
+SPREADS = ("relative_spread", "spread", "baseline_spread", "cpu_spread")
+"""Timing's p99 / median variants the spread target reports (the first decides it)."""
 
 
 @dataclass
@@ -38,8 +40,6 @@ class Report:
     node_latency: str = ""
     kernel_parts: dict[str, float] = field(default_factory=dict)
     """CPU seconds per call of the pieces of the compiled kernel (profiling.kernel_parts)."""
-    noise: Timing | None = None
-    """A fixed compiled loop as long as the homotopy's Fig. 1 median (machine.noise_floor)."""
 
 
 def ms(seconds: float) -> str:
@@ -67,21 +67,16 @@ def _find(runs: list[Run], case: str, solver: str) -> Run:
 
 
 def _pooled(runs: list[Run]) -> Timing:
-    return Timing(
-        [t for r in runs for t in r.timing.samples],
-        [t for r in runs for t in r.timing.cpu],
-        [p for r in runs for p in r.timing.preempted],
-    )
+    return Timing([t for r in runs for t in r.timing.samples], [t for r in runs for t in r.timing.cpu])
 
 
 def _case_medians(runs: list[Run], solver: str) -> np.ndarray:
     return np.array([r.timing.median for r in _by(runs, solver)])
 
 
-def undisturbed_text(t: Timing) -> str:
-    """p99/median of the calls never preempted, with how many they were."""
-    u = t.undisturbed
-    return f"{u.spread:.2f} ({u.n} of {t.n})" if u.n else f"- (0 of {t.n})"
+def ratio_text(value: float) -> str:
+    """A ratio to two decimals, or '-' when it was not measured (NaN)."""
+    return f"{value:.2f}" if math.isfinite(value) else "-"
 
 
 def verdict_text(run: Run) -> str:
@@ -111,6 +106,7 @@ def seed_table(runs: list[Run]) -> str:
                 ms(t.median),
                 ms(t.p99),
                 f"{t.spread:.2f}",
+                ratio_text(t.relative_spread),
                 f"{t.cpu_spread:.2f}",
                 ms(t.cpu_median),
                 str(t.n),
@@ -132,6 +128,7 @@ def seed_table(runs: list[Run]) -> str:
         "median ms",
         "p99 ms",
         "p99/med",
+        "p99/med vs baseline",
         "CPU p99/med",
         "CPU median ms",
         "n",
@@ -285,20 +282,6 @@ def _fit_text(rows: list[ScalingRow]) -> str:
     return "Straight-line fit of the CPU medians: " + "; ".join(parts) + "."
 
 
-def _noise_text(noise: Timing | None) -> str:
-    """The machine's own spread over calls as long as a homotopy solve."""
-    if noise is None or not noise.n:
-        return "Noise floor not measured."
-    return (
-        f"Noise floor of the machine in this run: a fixed compiled loop of the same length "
-        f"({ms(noise.median)} ms, {noise.n} calls) has p99/median {noise.spread:.2f}"
-    )
-
-
-def _spread(t: Timing) -> str:
-    return f"{t.spread:.2f}" if t.n else "- (no calls)"
-
-
 def _first_call_ratio(t: Timing) -> str:
     """Median of the block-first calls over the median of all calls."""
     first = [v for v, is_first in zip(t.samples, t.block_start, strict=True) if is_first]
@@ -312,7 +295,6 @@ def _target_checks(report: Report) -> list[tuple[str, bool]]:
     worst_median = max(r.timing.median for r in seed_h)
     ratios = [_find(report.seed, r.case.name, "ipopt").timing.median / r.timing.median for r in seed_h]
     env_pooled, env_case, _ = envelope_ratio(report.envelope)
-    worst_spread = max(r.timing.spread for r in seed_h)
     env_h = _pooled(_by(report.envelope, "homotopy"))
     median_text = (
         f"N=100 median <= 10 ms: Fig. 1 {ms(fig1.median)} ms, worst seed case {ms(worst_median)} ms, "
@@ -325,22 +307,22 @@ def _target_checks(report: Report) -> list[tuple[str, bool]]:
         f"{env_case:.2f}x. By CPU time: Fig. 1 {cpu_ratios[0]:.2f}x, seed cases {min(cpu_ratios):.2f}-"
         f"{max(cpu_ratios):.2f}x"
     )
-    worst_cpu = max(r.timing.cpu_spread for r in seed_h)
+    worst = {attr: max(getattr(r.timing, attr) for r in seed_h) for attr in SPREADS}
     spread_text = (
-        f"p99 <= 1.5x median (wall clock): Fig. 1 {fig1.spread:.2f}, worst seed case {worst_spread:.2f}, "
-        f"envelope pooled {env_h.spread:.2f} (different cases pooled). The same calls by CPU time of this process "
-        "(excludes time other jobs held the core; still includes their cache and hypervisor effects): "
-        f"Fig. 1 {fig1.cpu_spread:.2f}, worst seed case {worst_cpu:.2f}. Wall clock of the calls the scheduler never "
-        f"switched out: Fig. 1 {undisturbed_text(fig1)} (a diagnostic only: biased toward short calls). "
-        f"Without the first call of each block ({BLOCKS} blocks per case; that call runs with the caches left by "
-        f"the other solvers): Fig. 1 {_spread(fig1.within_blocks)}, worst seed case "
-        f"{_spread(max((r.timing.within_blocks for r in seed_h), key=lambda t: t.spread if t.n else 0.0))}; "
-        f"first calls / median: Fig. 1 {_first_call_ratio(fig1)}. {_noise_text(report.noise)}"
+        "p99 <= 1.5x median, each solve against the machine's speed at that moment (its wall time over the mean "
+        "of a fixed compiled loop as long as a solve, timed just before and just after it): "
+        f"Fig. 1 {fig1.relative_spread:.2f}, worst seed case {worst['relative_spread']:.2f}. Raw wall clock, on "
+        f"this shared machine mostly the machine's own spread: Fig. 1 {fig1.spread:.2f}, worst seed case "
+        f"{worst['spread']:.2f}; the baseline loop alone in the same blocks: Fig. 1 {fig1.baseline_spread:.2f}, "
+        f"worst seed case {worst['baseline_spread']:.2f}; CPU time: Fig. 1 {fig1.cpu_spread:.2f}, worst seed case "
+        f"{worst['cpu_spread']:.2f}. First call of each block ({BLOCKS} blocks per case, right after the other "
+        f"solvers) / median: Fig. 1 {_first_call_ratio(fig1)}. Envelope pooled {env_h.spread:.2f} (different "
+        "cases pooled)"
     )
     return [
         (median_text, max(worst_median, env_h.median) <= TARGET_MEDIAN),
         (ratio_text, min(min(ratios), env_case) >= TARGET_RATIO),
-        (spread_text, worst_spread <= TARGET_SPREAD),
+        (spread_text, worst["relative_spread"] <= TARGET_SPREAD),
     ]
 
 
@@ -366,7 +348,7 @@ def headline_table(report: Report) -> str:
                 ms(min(t.samples)),
                 f"{t.spread:.2f}",
                 f"{t.cpu_spread:.2f}",
-                undisturbed_text(t),
+                ratio_text(t.relative_spread),
                 str(t.n),
                 f"{ipopt / t.median:.2f}",
                 "this machine, this run",
@@ -384,7 +366,7 @@ def headline_table(report: Report) -> str:
                 ms(min(t.samples)),
                 f"{t.spread:.2f}",
                 f"{t.cpu_spread:.2f}",
-                undisturbed_text(t),
+                ratio_text(t.relative_spread),
                 str(t.n),
                 "-",
                 "this machine, this run",
@@ -413,7 +395,7 @@ def headline_table(report: Report) -> str:
         "min ms",
         "p99/med",
         "CPU p99/med",
-        "p99/med, calls never preempted",
+        "p99/med vs baseline",
         "n",
         "IPOPT med / med",
         "where",
@@ -707,6 +689,7 @@ def _run_json(run: Run) -> dict:
         "max_abs_u": float(np.max(np.abs(run.answer.u))),
         "detail": run.answer.detail,
         "cpu_median_s": run.timing.cpu_median,
+        "p99_over_median_vs_baseline": run.timing.relative_spread,
         "f_at_answer": run.verdict.f_at_answer,
     }
 

@@ -22,7 +22,7 @@ from pathlib import Path
 import numpy as np
 from cases import envelope_cases, seed_cases
 from harness import run_cases
-from machine import load_text, machine_info, noise_floor
+from machine import baseline_loop, load_text, machine_info
 from profiling import breakdown, cprofile_top, kernel_parts
 from report import NODE_MISSING, Report, node_section, to_json, write_outputs
 from scaling import reference, run_scaling
@@ -119,25 +119,24 @@ def run(config: Config, command: str) -> Report:
     print("warm-up ...", flush=True)
     warm = warm_up_times()
     solvers = {"homotopy": Homotopy(), "ipopt": Ipopt(), "solve_bvp": Bvp()}
+    fig1 = seed_cases()[0]
+    baselines = {"homotopy": baseline_loop(lambda: solvers["homotopy"].solve(fig1))}
     print("seed cases ...", flush=True)
-    seed = run_cases(seed_cases()[: config.seed_case_count], solvers, config.seed_repeats)
+    seed = run_cases(seed_cases()[: config.seed_case_count], solvers, config.seed_repeats, baselines=baselines)
     print(f"envelope ({config.envelope_count} cases) ...", flush=True)
     env = run_cases(envelope_cases(config.envelope_count), solvers, config.envelope_repeats)
     print("scaling ...", flush=True)
-    fig1 = seed_cases()[0]
     scal = run_scaling(fig1, config.scaling_nodes, *config.scaling_repeats)
     ref = reference(fig1, config.reference_tol)
     print("profile ...", flush=True)
     prof = breakdown(fig1, rounds=config.profile_solves)
     top, total = cprofile_top(fig1, solves=config.profile_solves)
     kernel = kernel_parts(fig1, calls=20 * config.profile_solves)
-    fig1_median = next(r for r in seed if r.solver == "homotopy").timing.median
-    noise = noise_floor(fig1_median, calls=config.seed_repeats["homotopy"])
     node = node_latency(config.node_seconds) if config.node_seconds else "Not run (--quick)."
     machine = machine_info()
     machine["load average (1, 5, 15 min) at start"] = load_start
     machine["load average at end"] = load_text()
-    return Report(command, machine, warm, seed, env, scal, ref, prof, top, total, node, kernel, noise)
+    return Report(command, machine, warm, seed, env, scal, ref, prof, top, total, node, kernel)
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -11,6 +11,7 @@ from __future__ import annotations
 import functools
 import importlib.util
 import json
+import math
 import subprocess
 import sys
 from pathlib import Path
@@ -81,3 +82,26 @@ def test_quick_run_scaling_second_order(tmp_path_factory: pytest.TempPathFactory
     errors = {row["nodes"]: abs(row["homotopy_cost"] - ref) / ref for row in data["scaling"]}
     assert errors[25] > 8.0 * errors[100]  # second order: 16x from N = 25 to 100
     assert all(t["text"] for t in data["targets"])
+
+
+def test_quick_run_times_the_homotopy_against_the_baseline(tmp_path_factory: pytest.TempPathFactory) -> None:
+    """The spread target's measure exists for the homotopy's seed cases only (the others have no baseline)."""
+    data = _result(tmp_path_factory)
+    for r in data["seed"]:
+        value = r["p99_over_median_vs_baseline"]
+        assert (value >= 1.0) if r["solver"] == "homotopy" else math.isnan(value), r
+
+
+def test_time_calls_puts_a_baseline_call_on_each_side_of_every_call(monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.syspath_prepend(str(REPO / "bench"))
+    from harness import time_calls
+
+    order: list[str] = []
+    timing, answer = time_calls(lambda: order.append("call") or len(order), 3, lambda: order.append("base"))
+    assert order == ["base", "call", "base", "call", "base", "call", "base"]
+    assert answer == 6
+    assert timing.n == len(timing.baseline) == 3
+    assert len(timing.baseline_calls) == 4
+    assert timing.block_start == [True, False, False]
+    calls = timing.baseline_calls
+    assert timing.baseline == [0.5 * (a + b) for a, b in zip(calls, calls[1:], strict=False)]
