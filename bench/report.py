@@ -19,6 +19,7 @@ LOCAL_OPT_GAP = 1e-3
 TARGET_MEDIAN = 10e-3
 TARGET_RATIO = 7.0
 TARGET_SPREAD = 1.5
+HERE = "this machine, this run"
 SPREADS = ("relative_spread", "spread", "baseline_spread", "cpu_spread")
 """Timing's p99 / median variants the spread target reports (the first decides it)."""
 
@@ -339,39 +340,10 @@ def headline_table(report: Report) -> str:
     for solver in SOLVERS:
         t = _find(report.seed, "fig1", solver).timing
         n = "100" if solver != "solve_bvp" else "adaptive (from 101)"
-        rows.append(
-            [
-                solver,
-                n,
-                ms(t.median),
-                ms(t.p99),
-                ms(min(t.samples)),
-                f"{t.spread:.2f}",
-                f"{t.cpu_spread:.2f}",
-                ratio_text(t.relative_spread),
-                str(t.n),
-                f"{ipopt / t.median:.2f}",
-                "this machine, this run",
-            ]
-        )
+        rows.append(_headline_row(solver, n, t, f"{ipopt / t.median:.2f}"))
     n50 = next((r for r in report.scaling if r.nodes == 50), None)
     if n50 is not None:
-        t = n50.homotopy
-        rows.append(
-            [
-                "homotopy",
-                "50",
-                ms(t.median),
-                ms(t.p99),
-                ms(min(t.samples)),
-                f"{t.spread:.2f}",
-                f"{t.cpu_spread:.2f}",
-                ratio_text(t.relative_spread),
-                str(t.n),
-                "-",
-                "this machine, this run",
-            ]
-        )
+        rows.append(_headline_row("homotopy", "50", n50.homotopy, "-"))
     rows.append(
         [
             "seed paper's homotopy",
@@ -401,6 +373,11 @@ def headline_table(report: Report) -> str:
         "where",
     ]
     return table(header, rows)
+
+
+def _headline_row(solver: str, nodes: str, t: Timing, ipopt_ratio: str) -> list[str]:
+    spreads = [f"{t.spread:.2f}", f"{t.cpu_spread:.2f}", ratio_text(t.relative_spread)]
+    return [solver, nodes, ms(t.median), ms(t.p99), ms(min(t.samples)), *spreads, str(t.n), ipopt_ratio, HERE]
 
 
 def profile_section(report: Report) -> str:

@@ -14,7 +14,7 @@ import numba
 import numpy as np
 
 from ._band import band_lu, band_lu_solve, band_rows
-from ._linear import BAND, SCHUR_RCOND, SINGULAR_BAND, SINGULAR_SCHUR, SOLVED, linear_solve, workspace
+from ._linear import BAND, SINGULAR_BAND, SINGULAR_SCHUR, SOLVED, linear_solve, solve_2x2, workspace
 from .layout import KAPPA, LAM1, LAM2, N_BC, N_GLOBAL, NODE_VARS, PSI, X, Y
 
 NON_FINITE = 3
@@ -174,12 +174,9 @@ def costate_least_squares(psi, kappa, h, ab, rhs, piv, out) -> int:  # noqa: ANN
         s11 -= b1 * rhs[i, 2]
         t0 -= b0 * rhs[i, 0]
         t1 -= b1 * rhs[i, 0]
-    det = s00 * s11 - s01 * s10
-    scale = max(abs(s00), abs(s01), abs(s10), abs(s11))
-    if not abs(det) > SCHUR_RCOND * scale * scale:
+    ok, g0, g1 = solve_2x2(s00, s01, s10, s11, t0, t1)
+    if not ok:
         return SINGULAR_SCHUR
-    g0 = (s11 * t0 - s01 * t1) / det
-    g1 = (s00 * t1 - s10 * t0) / det
     for i in range(m):
         out[i] = rhs[i, 0] - rhs[i, 1] * g0 - rhs[i, 2] * g1
     out[m] = g0

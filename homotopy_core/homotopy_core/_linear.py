@@ -363,20 +363,29 @@ def band_solve(sin_psi, cos_psi, lam3, lam4, b, h, ab, rhs, piv, out) -> int:  #
         cy01 += s * rhs[row, 2]
         cy10 += c * rhs[row, 1]
         cy11 += c * rhs[row, 2]
-    det = cy00 * cy11 - cy01 * cy10
-    scale = max(abs(cy00), abs(cy01), abs(cy10), abs(cy11))
-    if not abs(det) > SCHUR_RCOND * scale * scale:
+    ok, dlam3, dlam4 = solve_2x2(cy00, cy01, cy10, cy11, cw0 - dx, cw1 - dy)
+    if not ok:
         return SINGULAR_SCHUR
-    g0 = cw0 - dx
-    g1 = cw1 - dy
-    dlam3 = (cy11 * g0 - cy01 * g1) / det
-    dlam4 = (cy00 * g1 - cy10 * g0) / det
     for j in range(n + 1):
         for v in range(4):
             row = 4 * j + v
             out[NODE_VARS * j + _REDUCED[v]] = rhs[row, 0] - rhs[row, 1] * dlam3 - rhs[row, 2] * dlam4
     recover_xy(sin_psi, cos_psi, b, h, dlam3, dlam4, out)
     return SOLVED
+
+
+@numba.njit(cache=True, nogil=True)
+def solve_2x2(s00, s01, s10, s11, t0, t1) -> tuple:  # noqa: ANN001
+    """(ok, x0, x1) with [[s00, s01], [s10, s11]] x = (t0, t1), by Cramer's rule.
+
+    ok is False, and x zero, when the matrix is singular relative to its largest entry:
+    |det| <= SCHUR_RCOND max|s_ij|**2 (a 2 x 2 Schur complement of the LU path).
+    """
+    det = s00 * s11 - s01 * s10
+    scale = max(abs(s00), abs(s01), abs(s10), abs(s11))
+    if not abs(det) > SCHUR_RCOND * scale * scale:
+        return False, 0.0, 0.0
+    return True, (s11 * t0 - s01 * t1) / det, (s00 * t1 - s10 * t0) / det
 
 
 @numba.njit(cache=True, nogil=True)

@@ -768,27 +768,39 @@ def plot_plans(ax: Any, plans: list[Plan], states: list[StateSample]) -> None:
 
 def replay_report(rec: Record, cfg: Any, path: str | Path, title: str) -> None:
     """PNG: track and plans over the runway (ENU), and bank command vs time."""
+    bank = []
+    if rec.commands:
+        t = np.array([c[0] for c in rec.commands])
+        bank.append(("bank command", t - t[0], np.array([c[1] for c in rec.commands]), {"color": "tab:orange"}))
+    flight_figure(path, cfg, rec.states, rec.plans, title, bank, "bank command")
+
+
+BankLine = tuple[str, np.ndarray, np.ndarray, dict[str, Any]]
+"""(label, time [s], bank [rad], matplotlib line options) of one bank-angle series."""
+
+
+def flight_figure(path: str | Path, cfg: Any, states: list[StateSample], plans: list[Plan],  # noqa: ANN401
+                  title: str, bank: list[BankLine], bank_title: str) -> None:
+    """PNG of a flight: track and plans over the runway (ENU, left), bank angles vs time (right)."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     fig, (ax, bx) = plt.subplots(1, 2, figsize=(13, 5.5), gridspec_kw={"width_ratios": [1.2, 1]})
-    xs = [s.x for s in rec.states] + [cfg.runway_x]
-    ys = [s.y for s in rec.states] + [cfg.runway_y]
-    scale = max(max(xs) - min(xs), max(ys) - min(ys), 500.0)
-    plot_plans(ax, rec.plans, rec.states)
-    draw_runway(ax, cfg, scale)
+    xs = [s.x for s in states] + [cfg.runway_x]
+    ys = [s.y for s in states] + [cfg.runway_y]
+    plot_plans(ax, plans, states)
+    draw_runway(ax, cfg, max(max(xs) - min(xs), max(ys) - min(ys), 500.0))
     ax.set(xlabel="east [m]", ylabel="north [m]", title=title, aspect="equal")
     ax.grid(True, alpha=0.3)
     ax.legend(loc="best", fontsize=8)
-    if rec.commands:
-        t = np.array([c[0] for c in rec.commands])
-        bx.plot(t - t[0], np.degrees([c[1] for c in rec.commands]), color="tab:orange", label="bank command")
+    for label, t, phi, style in bank:
+        bx.plot(t, np.degrees(phi), label=label, **style)
     limit = math.degrees(cfg.max_bank)
     bx.axhline(limit, color="red", linestyle="--", linewidth=0.8, label="limits.max_bank")
     bx.axhline(-limit, color="red", linestyle="--", linewidth=0.8)
-    bx.set(xlabel="time [s]", ylabel="bank [deg] (right wing down +)", title="bank command")
+    bx.set(xlabel="time [s]", ylabel="bank [deg] (right wing down +)", title=bank_title)
     bx.grid(True, alpha=0.3)
     bx.legend(loc="best", fontsize=8)
     fig.tight_layout()

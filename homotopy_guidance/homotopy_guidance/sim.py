@@ -422,35 +422,16 @@ def print_result(r: dict[str, Any]) -> None:
 
 def report(flight: Flight, sc: Scenario, path: str | Path) -> None:
     """PNG: track and plans over the runway, bank flown and commanded vs time."""
-    import matplotlib
+    from homotopy_guidance.replay import flight_figure, plan_of_message, settings_from
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    from homotopy_guidance.replay import draw_runway, plan_of_message, plot_plans, settings_from
-
-    cfg = settings_from(sc.guidance).guidance
-    fig, (ax, bx) = plt.subplots(1, 2, figsize=(13, 5.5), gridspec_kw={"width_ratios": [1.2, 1]})
-    xs = [s.x for s in flight.states] + [cfg.runway_x]
-    ys = [s.y for s in flight.states] + [cfg.runway_y]
-    plot_plans(ax, [plan_of_message(p) for p in flight.plans], flight.states)
-    draw_runway(ax, cfg, max(max(xs) - min(xs), max(ys) - min(ys), 500.0))
-    ax.set(xlabel="east [m]", ylabel="north [m]", title=f"closed-loop sim: {sc.name}", aspect="equal")
-    ax.grid(True, alpha=0.3)
-    ax.legend(loc="best", fontsize=8)
     t = np.array([b[0] for b in flight.bank]) - T0
-    bx.plot(t, np.degrees([b[2] for b in flight.bank]), color="tab:orange", label="bank command")
-    bx.plot(t, np.degrees([b[1] for b in flight.bank]), color="black", linewidth=0.8, label="bank flown")
-    for sign in (1, -1):
-        bx.axhline(sign * math.degrees(cfg.max_bank), color="red", linestyle="--", linewidth=0.8,
-                   label="limits.max_bank" if sign > 0 else None)
-    bx.set(xlabel="time [s]", ylabel="bank [deg] (right wing down +)", title="bank")
-    bx.grid(True, alpha=0.3)
-    bx.legend(loc="best", fontsize=8)
-    fig.tight_layout()
-    Path(path).parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    bank = [
+        ("bank command", t, np.array([b[2] for b in flight.bank]), {"color": "tab:orange"}),
+        ("bank flown", t, np.array([b[1] for b in flight.bank]), {"color": "black", "linewidth": 0.8}),
+    ]
+    plans = [plan_of_message(p) for p in flight.plans]
+    cfg = settings_from(sc.guidance).guidance
+    flight_figure(path, cfg, flight.states, plans, f"closed-loop sim: {sc.name}", bank, "bank")
 
 
 def record(flight: Flight, path: str | Path) -> None:

@@ -262,6 +262,18 @@ def test_dense_solve_of_the_matching_system():
         assert not _linear._dense_solve(singular, np.ones(6))
 
 
+def test_two_by_two_solve_and_its_singularity_test():
+    """The Schur complements' 2 x 2 solve against numpy; singular relative to its entries' size."""
+    rng = np.random.default_rng(7)
+    for scale in (1e-6, 1.0, 1e6):
+        s, t = scale * rng.normal(size=(2, 2)), rng.normal(size=2)
+        ok, *x = _linear.solve_2x2(s[0, 0], s[0, 1], s[1, 0], s[1, 1], t[0], t[1])
+        assert ok
+        np.testing.assert_allclose(x, np.linalg.solve(s, t), rtol=1e-12)
+    for singular in ((1e6, 2e6, 0.5, 1.0), (0.0, 0.0, 0.0, 0.0), (1.0, 1.0, 1.0, 1.0 + 1e-15)):
+        assert _linear.solve_2x2(*singular, 1.0, 1.0) == (False, 0.0, 0.0)
+
+
 def test_singular_jacobian_is_reported_not_solved():
     """psi = 0 at every node (a straight line on the centreline): the x-quadrature row and
     the lam3 column vanish. Shooting gives way to the LU, which reports the singularity."""
