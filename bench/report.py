@@ -75,7 +75,7 @@ def _case_medians(runs: list[Run], solver: str) -> np.ndarray:
     return np.array([r.timing.median for r in _by(runs, solver)])
 
 
-def ratio_text(value: float) -> str:
+def _ratio_or_dash(value: float) -> str:
     """A ratio to two decimals, or '-' when it was not measured (NaN)."""
     return f"{value:.2f}" if math.isfinite(value) else "-"
 
@@ -107,7 +107,7 @@ def seed_table(runs: list[Run]) -> str:
                 ms(t.median),
                 ms(t.p99),
                 f"{t.spread:.2f}",
-                ratio_text(t.relative_spread),
+                _ratio_or_dash(t.relative_spread),
                 f"{t.cpu_spread:.2f}",
                 ms(t.cpu_median),
                 str(t.n),
@@ -376,7 +376,7 @@ def headline_table(report: Report) -> str:
 
 
 def _headline_row(solver: str, nodes: str, t: Timing, ipopt_ratio: str) -> list[str]:
-    spreads = [f"{t.spread:.2f}", f"{t.cpu_spread:.2f}", ratio_text(t.relative_spread)]
+    spreads = [f"{t.spread:.2f}", f"{t.cpu_spread:.2f}", _ratio_or_dash(t.relative_spread)]
     return [solver, nodes, ms(t.median), ms(t.p99), ms(min(t.samples)), *spreads, str(t.n), ipopt_ratio, HERE]
 
 

@@ -89,7 +89,7 @@ def test_quick_run_times_the_homotopy_against_the_baseline(tmp_path_factory: pyt
     data = _result(tmp_path_factory)
     for r in data["seed"]:
         value = r["p99_over_median_vs_baseline"]
-        assert (value >= 1.0) if r["solver"] == "homotopy" else math.isnan(value), r
+        assert (math.isfinite(value) and value >= 1.0) if r["solver"] == "homotopy" else math.isnan(value), r
 
 
 def test_time_calls_puts_a_baseline_call_on_each_side_of_every_call(monkeypatch: pytest.MonkeyPatch) -> None:
