@@ -273,13 +273,16 @@ def _write(out: OutputBag | None, topic: str, t_ns: int, msg: Any) -> None:
 def summarize(rec: Record, mode: str, bag: str, topic: str) -> dict[str, Any]:
     """The replay summary (printed, or as JSON)."""
     statuses: dict[str, int] = {}
+    first_failures: dict[str, dict[str, Any]] = {}
     for p in rec.plans:
         statuses[p.status.name] = statuses.get(p.status.name, 0) + 1
+        if not p.ok and p.status.name not in first_failures:
+            first_failures[p.status.name] = {"stamp": p.stamp, "message": p.message}
     solve = [p.solve_time for p in rec.plans]
     banks = [abs(b) for _, b, _ in rec.commands if math.isfinite(b)]
     return {
         "mode": mode, "input": bag, "topic": topic, "messages": rec.messages, "rejected": rec.rejected,
-        "plans": len(rec.plans), "statuses": statuses,
+        "plans": len(rec.plans), "statuses": statuses, "first_failures": first_failures,
         "solve_time_median_s": statistics.median(solve) if solve else None,
         "solve_time_max_s": max(solve) if solve else None,
         "commands": len(rec.commands),
@@ -297,6 +300,8 @@ def print_summary(s: dict[str, Any]) -> None:
     print(f"replay ({s['mode']}) of {s['input']} [{s['topic']}]")
     print(f"  messages read   {s['messages']} ({s['rejected']} rejected)")
     print(f"  plans           {s['plans']} ({statuses})")
+    for name, first in sorted(s["first_failures"].items(), key=lambda item: item[1]["stamp"]):
+        print(f"  first {name:<13s} at {first['stamp']:.1f} s: {first['message']}")
     print(f"  solve time      median {ms(s['solve_time_median_s'])}, max {ms(s['solve_time_max_s'])}")
     print(f"  bank commands   {s['commands']}, max |bank| {s['max_abs_bank_deg']:.2f} deg")
 

@@ -68,6 +68,8 @@ def test_offline_replay_summary_output_and_report(name, tmp_path, capsys):
     # the guidance's own rules (e.g. the last sample may be "at the threshold", within 1 m)
     assert s["rejected"] == sum(bool(state_reason(x, cfg)) for _, x in samples) <= 1
     assert s["plans"] >= 2 and sum(s["statuses"].values()) == s["plans"] and s["statuses"].get("OK", 0) >= 1
+    assert set(s["first_failures"]) == set(s["statuses"]) - {"OK"}
+    assert all(f["message"] and samples[0][1].stamp <= f["stamp"] for f in s["first_failures"].values())
     assert 0.0 < s["solve_time_median_s"] <= s["solve_time_max_s"] < 1.0
     assert 0.0 < s["max_abs_bank_rad"] <= 0.5235987755982988 + 1e-12
     assert math.isclose(s["max_abs_bank_deg"], math.degrees(s["max_abs_bank_rad"]))
@@ -86,6 +88,15 @@ def test_text_summary_and_progress(capsys):
     assert len(lines) == 4 and lines[-1].startswith("replay: ") and lines[-1].endswith("messages (100%)")
     rc, _, stderr = offline(capsys, FIXTURES / "straight_in", "--params", params("straight_in"), "--quiet")
     assert rc == 0 and stderr == ""
+
+
+def test_summary_says_why_plans_failed(capsys):
+    """Without the flight's params file (default runway and limits) most plans fail: the
+    summary gives the first failure of each status, with the planner's reason."""
+    rc, stdout, _ = offline(capsys, FIXTURES / "downwind_right", "--quiet")
+    assert rc == 0
+    first = [line for line in stdout.splitlines() if line.startswith("  first INFEASIBLE")]
+    assert len(first) == 1 and "deg bank > limit 30.0" in first[0], stdout
 
 
 @pytest.fixture(scope="module")
