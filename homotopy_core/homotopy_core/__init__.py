@@ -7,6 +7,7 @@ direct method on the launch problem (section 5). No ROS import anywhere in this 
 
 from .approach import (
     TurnPair,
+    guess_heading,
     linear_solve_count,
     regrid_guess,
     solve,
@@ -35,6 +36,7 @@ __all__ = [
     "TurnPair",
     "bank_angle",
     "bank_rate",
+    "guess_heading",
     "linear_solve_count",
     "linear_tangent_optimum",
     "max_curvature",

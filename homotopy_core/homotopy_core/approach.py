@@ -114,6 +114,17 @@ def regrid_guess(previous: ApproachResult, problem: ApproachProblem, length_scal
     return z
 
 
+def guess_heading(previous: ApproachResult, rf: float, length_scale: float = 1.0) -> float:
+    """Initial heading [rad] of :func:`regrid_guess` for a new downrange ``rf``.
+
+    The warm start continues ``previous`` from the point ``rf`` before its end; of the two
+    2 pi branches of a new psi0 (:func:`turn_branches`) the one within pi of this heading is
+    the one that guess fits (the other is a full turn away from it).
+    """
+    r_start = min(max(previous.rf - rf / length_scale, 0.0), previous.rf)
+    return float(np.interp(r_start, previous.r, previous.psi))
+
+
 class _Run(NamedTuple):
     """What a compiled solve returns (see _kernels.homotopy_unpacked)."""
 

@@ -260,21 +260,26 @@ class Planner:
             return self._failed(s, Status.NOT_CONVERGED, f"solver failed: {exc}", t0)
 
     def _solve_branches(self, x0, y0, psi_r, kappa0, rf, dist, turn, previous) -> list[hc.ApproachResult]:
-        """Solve the wanted turn branches; the branch of the plan in force warm-starts."""
+        """Solve the wanted turn branches; the branch of the plan in force warm-starts.
+
+        That branch is the one within pi of the heading the re-gridded plan in force starts
+        with (homotopy_core.guess_heading): the same turn continued, also when the heading
+        has passed 0 and the branch's label changed. If it does not converge from there, it
+        is solved again from the straight line (a solve's fixed cost once more).
+        """
         right, left = hc.turn_branches(psi_r)
         branches = {"right": [right], "left": [left], "auto": [right, left]}[turn]
+        warm = previous is not None and previous.ok and previous.result is not None
+        scale = previous.length / dist if warm else 1.0
+        heading = hc.guess_heading(previous.result, rf, scale) if warm else math.nan
         results = []
         for psi0 in branches:
             problem = hc.ApproachProblem(x0, y0, psi0, rf, self.cfg.nodes, kappa0)
-            guess, scale = None, 1.0
-            if (
-                previous is not None
-                and previous.ok
-                and previous.result is not None
-                and previous.turn_direction == int(np.sign(-psi0))
-            ):
-                guess, scale = previous.result, previous.length / dist
-            results.append(hc.solve(problem, self.options, guess=guess, guess_length_scale=scale))
+            guess = previous.result if abs(psi0 - heading) < math.pi else None  # never for NaN
+            result = hc.solve(problem, self.options, guess=guess, guess_length_scale=scale)
+            if guess is not None and not result.converged:
+                result = hc.solve(problem, self.options)
+            results.append(result)
         return results
 
     def _choose(self, s: StateSample, results: list, length: float, dist: float, t0: float) -> Plan:

@@ -31,12 +31,14 @@ import math
 import numpy as np
 import pytest
 from homotopy_core.discretisation import residual
+from homotopy_core.layout import PSI, split
 from scipy.integrate import simpson, solve_bvp
 
 from homotopy_core import (
     ApproachProblem,
     HomotopyOptions,
     SolveStatus,
+    guess_heading,
     linear_solve_count,
     regrid_guess,
     solve,
@@ -257,6 +259,15 @@ def test_scale_invariance_in_units_twice_as_large():
         np.testing.assert_allclose(new.lam[:, 2:], 16 * old.lam[:, 2:], rtol=1e-8, atol=1e-7)
         assert new.cost == pytest.approx(8 * old.cost, rel=1e-9)
     assert warm.costate_solves == 0
+
+
+@pytest.mark.parametrize(("rf", "scale"), [(2.0, 1.0), (1.2, 1.0), (0.6, 0.5), (3.5, 1.0)],
+                         ids=["whole", "tail", "tail-other-units", "longer-than-the-path"])
+def test_guess_heading_is_the_initial_heading_of_the_regridded_guess(rf, scale):
+    old = _homotopy(*FIG1)
+    problem = ApproachProblem(X0 * scale, Y0 * scale, PSI_RIGHT, rf)
+    psi0_of_guess = split(regrid_guess(old, problem, length_scale=scale), problem.nodes)[0][0, PSI]
+    assert guess_heading(old, rf, scale) == pytest.approx(psi0_of_guess, abs=1e-14)
 
 
 def test_regrid_guess_in_other_units_without_scaling_is_wrong():
