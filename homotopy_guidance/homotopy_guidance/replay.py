@@ -355,6 +355,11 @@ def main(args: list[str] | None = None) -> int:
     rec, out, source = Record(), None, None
     try:
         settings = settings_from(params_from_file(ns.params))
+        if ns.params is None:
+            g = settings.guidance
+            print(f"homotopy_guidance_replay: no --params: default parameters (runway threshold at "
+                  f"({g.runway_x:g}, {g.runway_y:g}) m, course {math.degrees(g.runway_course):g} deg); "
+                  "pass the params file the flight was flown with", file=sys.stderr)
         source = StateSource(ns.input, ns.topic)
         out = output_bag_for_replay(ns.out, ns.storage) if ns.out else None
         progress = Progress("replay", enabled=not ns.quiet)

@@ -93,8 +93,9 @@ def test_text_summary_and_progress(capsys):
 def test_summary_says_why_plans_failed(capsys):
     """Without the flight's params file (default runway and limits) most plans fail: the
     summary gives the first failure of each status, with the planner's reason."""
-    rc, stdout, _ = offline(capsys, FIXTURES / "downwind_right", "--quiet")
+    rc, stdout, stderr = offline(capsys, FIXTURES / "downwind_right", "--quiet")
     assert rc == 0
+    assert stderr.startswith("homotopy_guidance_replay: no --params: default parameters"), stderr
     first = [line for line in stdout.splitlines() if line.startswith("  first INFEASIBLE")]
     assert len(first) == 1 and "deg bank > limit 30.0" in first[0], stdout
 
