@@ -97,7 +97,7 @@ def regrid_guess(previous: ApproachResult, problem: ApproachProblem, length_scal
     """
     a = length_scale
     r_new = np.linspace(0.0, problem.rf, problem.nodes + 1)
-    r_old = np.clip((r_new + previous.rf * a - problem.rf) / a, 0.0, previous.rf)
+    r_old = _aligned(previous, r_new, problem.rf, a)
     z = np.empty(n_unknowns(problem.nodes))
     zn, glob = split(z, problem.nodes)
     fields = {
@@ -121,8 +121,15 @@ def guess_heading(previous: ApproachResult, rf: float, length_scale: float = 1.0
     2 pi branches of a new psi0 (:func:`turn_branches`) the one within pi of this heading is
     the one that guess fits (the other is a full turn away from it).
     """
-    r_start = min(max(previous.rf - rf / length_scale, 0.0), previous.rf)
-    return float(np.interp(r_start, previous.r, previous.psi))
+    return float(np.interp(_aligned(previous, 0.0, rf, length_scale), previous.r, previous.psi))
+
+
+def _aligned(previous: ApproachResult, r_new: np.ndarray | float, rf: float, a: float) -> np.ndarray | float:
+    """Downrange in ``previous`` (its units) of new downrange ``r_new``, both paths ending at the threshold.
+
+    ``a`` is L_old / L_new; points before the start of ``previous`` are held at its start.
+    """
+    return np.clip((r_new + previous.rf * a - rf) / a, 0.0, previous.rf)
 
 
 class _Run(NamedTuple):
