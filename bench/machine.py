@@ -6,6 +6,7 @@ import datetime
 import os
 import platform
 from collections.abc import Callable
+from dataclasses import dataclass
 from importlib.metadata import PackageNotFoundError, version
 
 import numba
@@ -84,12 +85,48 @@ def baseline_loop(target: Callable[[], object], calls: int = 50) -> Callable[[],
     solver's calls it tells how fast the machine was at that moment (harness.time_calls).
     """
     seconds = float(np.median([wall_time(target) for _ in range(calls)]))
+    n = _loop_length(seconds)
+    return lambda: _fixed_work(n)
+
+
+def _loop_length(seconds: float) -> int:
+    """The n for which one ``_fixed_work(n)`` lasts about ``seconds`` now."""
     n = 1000
     _fixed_work(n)
-    while True:  # calibrate n so that one call lasts about `seconds`
+    while True:
         elapsed = wall_time(lambda m=n: _fixed_work(m))
         if elapsed >= 0.1 * seconds:
-            n = max(1, int(n * seconds / elapsed))
-            break
+            return max(1, int(n * seconds / elapsed))
         n *= 2
-    return lambda: _fixed_work(n)
+
+
+NOISE_LENGTHS = (1e-4, 4e-4, 1.6e-3, 6.4e-3)
+"""Lengths [s] of the fixed loop in the machine's noise profile (an N = 100 solve is ~0.4 ms)."""
+
+
+@dataclass(frozen=True)
+class NoiseRow:
+    """The fixed loop of one length, called back to back: its spread is the machine's alone."""
+
+    seconds: float
+    """Median wall time of one call [s]."""
+    calls: int
+    p95: float
+    """p95 / median."""
+    p99: float
+    """p99 / median."""
+
+
+def noise_profile(lengths: tuple[float, ...] = NOISE_LENGTHS, seconds_each: float = 1.0) -> list[NoiseRow]:
+    """p95 and p99 over median of the fixed loop at several lengths, ``seconds_each`` of calls per length.
+
+    The work never varies, so this is how much the shared machine alone spreads a call of
+    each length: short disturbances of a fixed size weigh more in a short call.
+    """
+    rows = []
+    for seconds in lengths:
+        n = _loop_length(seconds)
+        times = np.array([wall_time(lambda m=n: _fixed_work(m)) for _ in range(max(100, int(seconds_each / seconds)))])
+        med = float(np.median(times))
+        rows.append(NoiseRow(med, len(times), np.percentile(times, 95) / med, np.percentile(times, 99) / med))
+    return rows

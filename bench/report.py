@@ -8,6 +8,7 @@ from pathlib import Path
 
 import numpy as np
 from harness import BLOCKS, Run, Timing
+from machine import NoiseRow
 from profiling import Breakdown
 from scaling import Reference, ScalingRow
 from solvers import Bvp
@@ -41,6 +42,8 @@ class Report:
     node_latency: str = ""
     kernel_parts: dict[str, float] = field(default_factory=dict)
     """CPU seconds per call of the pieces of the compiled kernel (profiling.kernel_parts)."""
+    noise: list[NoiseRow] = field(default_factory=list)
+    """The fixed loop's own spread at several call lengths (machine.noise_profile)."""
 
 
 def ms(seconds: float) -> str:
@@ -289,6 +292,20 @@ def _first_call_ratio(t: Timing) -> str:
     return f"{np.median(first) / t.median:.2f}" if first else "-"
 
 
+def _noise_at(rows: list[NoiseRow], seconds: float) -> str:
+    """p99 / median of the noise-profile row whose call length is nearest ``seconds``."""
+    if not rows:
+        return "-"
+    row = min(rows, key=lambda r: abs(math.log(r.seconds / seconds)))
+    return f"{row.p99:.2f} (at {ms(row.seconds)} ms)"
+
+
+def noise_table(rows: list[NoiseRow]) -> str:
+    """The machine's noise profile as a table."""
+    body = [[ms(r.seconds), str(r.calls), f"{r.p95:.2f}", f"{r.p99:.2f}"] for r in rows]
+    return table(["fixed loop, median ms", "calls", "p95/med", "p99/med"], body)
+
+
 def _target_checks(report: Report) -> list[tuple[str, bool]]:
     """(text with the measured numbers, met) for the three speed targets of issue 3."""
     fig1 = _find(report.seed, "fig1", "homotopy").timing
@@ -316,8 +333,9 @@ def _target_checks(report: Report) -> list[tuple[str, bool]]:
         f"this shared machine mostly the machine's own spread: Fig. 1 {fig1.spread:.2f}, worst seed case "
         f"{worst['spread']:.2f}; the baseline loop alone in the same blocks: Fig. 1 {fig1.baseline_spread:.2f}, "
         f"worst seed case {worst['baseline_spread']:.2f}; CPU time: Fig. 1 {fig1.cpu_spread:.2f}, worst seed case "
-        f"{worst['cpu_spread']:.2f}. First call of each block ({BLOCKS} blocks per case, right after the other "
-        f"solvers) / median: Fig. 1 {_first_call_ratio(fig1)}. Envelope pooled {env_h.spread:.2f} (different "
+        f"{worst['cpu_spread']:.2f}; the loop back to back, nothing else (noise profile): "
+        f"{_noise_at(report.noise, fig1.median)}. First call of each block ({BLOCKS} blocks per case, right after "
+        f"the other solvers) / median: Fig. 1 {_first_call_ratio(fig1)}. Envelope pooled {env_h.spread:.2f} (different "
         "cases pooled)"
     )
     return [
@@ -570,6 +588,7 @@ def markdown(report: Report, png_name: str) -> str:
     parts = [
         _intro(report),
         f"## Targets (issue 3)\n\n{target_text}",
+        f"## The machine's own spread\n\n{NOISE}\n\n{noise_table(report.noise)}",
         f"## Fig. 1 at N = 100 and the seed paper's figure\n\n{headline_table(report)}",
         f"## Seed cases (Fig. 1-3), N = 100\n\n{seed_table(report.seed)}",
         f"Homotopy linear solves over all seed and envelope cases: {sorted(solves_all)} ({fixed}); "
@@ -584,6 +603,13 @@ def markdown(report: Report, png_name: str) -> str:
     ]
     return "\n\n".join(parts) + "\n"
 
+
+NOISE = (
+    "The fixed compiled loop of the baseline (no memory traffic, no allocation, work fixed by its length), "
+    "called back to back at each length, nothing else running in this process. Its spread is "
+    "the machine's alone: disturbances of a roughly fixed length weigh more in a shorter call. A solve at "
+    "N = 100 is about 0.4 ms."
+)
 
 NODE_MISSING = (
     "Not measured: `homotopy_guidance` declares no `homotopy_guidance_node` console script yet "
@@ -688,6 +714,7 @@ def to_json(report: Report) -> dict:
             for r in report.scaling
         ],
         "reference_cost": report.reference.bvp_cost,
+        "noise": [{"median_s": r.seconds, "calls": r.calls, "p95": r.p95, "p99": r.p99} for r in report.noise],
         "targets": [{"text": text, "met": ok} for text, ok in targets(report)[1]],
     }
 

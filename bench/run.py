@@ -22,7 +22,7 @@ from pathlib import Path
 import numpy as np
 from cases import envelope_cases, seed_cases
 from harness import run_cases
-from machine import baseline_loop, load_text, machine_info
+from machine import baseline_loop, load_text, machine_info, noise_profile
 from profiling import breakdown, cprofile_top, kernel_parts
 from report import NODE_MISSING, Report, node_section, to_json, write_outputs
 from scaling import reference, run_scaling
@@ -43,8 +43,10 @@ class Config:
     scaling_repeats: tuple[int, int]
     profile_solves: int
     node_seconds: float
-    reference_tol: float
     """Recording time per node configuration; 0 skips the node."""
+    reference_tol: float
+    noise_seconds: float
+    """Calls per length of the machine's noise profile, in seconds."""
 
 
 FULL = Config(
@@ -57,6 +59,7 @@ FULL = Config(
     profile_solves=300,
     node_seconds=20.0,
     reference_tol=1e-10,
+    noise_seconds=1.0,
 )
 QUICK = Config(
     seed_repeats={"homotopy": 5, "ipopt": 3, "solve_bvp": 1},
@@ -68,6 +71,7 @@ QUICK = Config(
     profile_solves=10,
     node_seconds=0.0,
     reference_tol=1e-8,
+    noise_seconds=0.05,
 )
 
 
@@ -123,6 +127,8 @@ def run(config: Config, command: str) -> Report:
     baselines = {"homotopy": baseline_loop(lambda: solvers["homotopy"].solve(fig1))}
     print("seed cases ...", flush=True)
     seed = run_cases(seed_cases()[: config.seed_case_count], solvers, config.seed_repeats, baselines=baselines)
+    print("the machine's own spread ...", flush=True)
+    noise = noise_profile(seconds_each=config.noise_seconds)
     print(f"envelope ({config.envelope_count} cases) ...", flush=True)
     env = run_cases(envelope_cases(config.envelope_count), solvers, config.envelope_repeats)
     print("scaling ...", flush=True)
@@ -136,7 +142,7 @@ def run(config: Config, command: str) -> Report:
     machine = machine_info()
     machine["load average (1, 5, 15 min) at start"] = load_start
     machine["load average at end"] = load_text()
-    return Report(command, machine, warm, seed, env, scal, ref, prof, top, total, node, kernel)
+    return Report(command, machine, warm, seed, env, scal, ref, prof, top, total, node, kernel, noise)
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -105,3 +105,12 @@ def test_time_calls_puts_a_baseline_call_on_each_side_of_every_call(monkeypatch:
     assert timing.block_start == [True, False, False]
     calls = timing.baseline_calls
     assert timing.baseline == [0.5 * (a + b) for a, b in zip(calls, calls[1:], strict=False)]
+
+
+def test_quick_run_profiles_the_machine_at_each_call_length(tmp_path_factory: pytest.TempPathFactory) -> None:
+    """One noise-profile row per loop length, the lengths in order (4x apart), each from 100+ calls."""
+    rows = _result(tmp_path_factory)["noise"]
+    assert len(rows) == 4
+    medians = [row["median_s"] for row in rows]
+    assert medians == sorted(medians) and medians[-1] > 8.0 * medians[0]
+    assert all(row["calls"] >= 100 and 1.0 <= row["p95"] <= row["p99"] for row in rows)
