@@ -56,13 +56,15 @@ lint: setup
 # Benchmarks (issue 6): homotopy_core vs CasADi + IPOPT vs scipy solve_bvp, written to
 # docs/benchmarks.md and docs/benchmarks.png (tables also printed). casadi is homotopy_core's
 # `bench` extra, which setup installs from the lock; if it is missing anyway (a venv set up
-# before the extra existed), it is installed here at the locked version.
+# before the extra existed), it is installed here at the locked version. One BLAS thread:
+# numpy's OpenBLAS workers otherwise spin on the second core after a large solve_bvp call,
+# during the next solver's calls (the approach solve itself calls no BLAS).
 bench: setup
 	$(ACTIVATE); lock=ros2_ws/constraints-py$(PY_VERSION).txt; \
 	if ! python -c 'import casadi' 2>/dev/null; then \
 		pip install -q --disable-pip-version-check -c "$$lock" casadi; \
 	fi; \
-	python bench/run.py --out docs/benchmarks.md
+	OPENBLAS_NUM_THREADS=1 python bench/run.py --out docs/benchmarks.md
 
 # Soak (issue 7): 100,000 aircraft_state messages at the highest rate the node sustains (a ramp
 # finds it), RSS and missed bank_command periods; writes docs/soak.md. Several minutes.

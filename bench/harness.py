@@ -20,7 +20,12 @@ class Timing:
 
     samples: list[float] = field(default_factory=list)
     cpu: list[float] = field(default_factory=list)
-    """CPU time of this process per call: excludes time the shared machine ran other jobs."""
+    """CPU time of this process per call (all its threads).
+
+    Excludes time other processes of this machine ran, not time the hypervisor gave to
+    other guests: this VM accounts no steal time (/proc/stat steal stays 0), so such
+    spells count as our CPU time and this spread follows the wall clock's.
+    """
     block_start: list[bool] = field(default_factory=list)
     """Whether the call was the first of its block (right after the other solvers ran)."""
     baseline: list[float] = field(default_factory=list)

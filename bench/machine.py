@@ -54,6 +54,7 @@ def machine_info() -> dict[str, str]:
         "CPU": f"{_cpu_model()} ({_mhz()} MHz reported), {os.cpu_count()} logical cores",
         "OS": platform.platform(),
         "Python": platform.python_version(),
+        "OPENBLAS_NUM_THREADS": os.environ.get("OPENBLAS_NUM_THREADS", "unset (OpenBLAS: one thread per core)"),
     }
     for dist in ("numpy", "scipy", "numba", "casadi", "homotopy-core"):
         info[dist] = _version(dist)
@@ -90,14 +91,11 @@ def baseline_loop(target: Callable[[], object], calls: int = 50) -> Callable[[],
 
 
 def _loop_length(seconds: float) -> int:
-    """The n for which one ``_fixed_work(n)`` lasts about ``seconds`` now."""
+    """The n for which one ``_fixed_work(n)`` lasts about ``seconds`` now (median of a few calls)."""
     n = 1000
-    _fixed_work(n)
-    while True:
-        elapsed = wall_time(lambda m=n: _fixed_work(m))
-        if elapsed >= 0.1 * seconds:
-            return max(1, int(n * seconds / elapsed))
+    while (elapsed := float(np.median([wall_time(lambda m=n: _fixed_work(m)) for _ in range(5)]))) < 0.1 * seconds:
         n *= 2
+    return max(1, int(n * seconds / elapsed))
 
 
 NOISE_LENGTHS = (1e-4, 4e-4, 1.6e-3, 6.4e-3)

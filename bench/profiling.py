@@ -45,7 +45,7 @@ class Breakdown:
 
 
 def _per_call(fn: Callable[[], object], calls: int) -> float:
-    """CPU seconds per call of ``fn`` over a block of ``calls`` calls (CPU time: robust to a busy machine)."""
+    """CPU seconds per call of ``fn`` over a block of ``calls`` calls (robust to other processes here)."""
     t0 = time.process_time()
     for _ in range(calls):
         fn()

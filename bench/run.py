@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import shutil
 import subprocess
 import sys
@@ -154,7 +155,15 @@ def main(argv: list[str] | None = None) -> int:
         "--json", type=Path, default=Path("build/bench/benchmarks.json"), help="JSON of every run (not committed)"
     )
     args = parser.parse_args(argv)
+    blas = os.environ.get("OPENBLAS_NUM_THREADS")
     command = "python bench/run.py " + " ".join(argv if argv is not None else sys.argv[1:])
+    command = command if blas is None else f"OPENBLAS_NUM_THREADS={blas} {command}"
+    if blas != "1":
+        print(
+            "warning: OPENBLAS_NUM_THREADS is not 1 (make bench sets it): BLAS worker threads left spinning by "
+            "solve_bvp can share the machine with the next solver's calls and lump into its CPU times",
+            file=sys.stderr,
+        )
     report = run(QUICK if args.quick else FULL, command.strip())
     text = write_outputs(report, args.out)
     print(text)
