@@ -216,7 +216,7 @@ class GuidanceNode(Node):
         return SetParametersResult(successful=not reason, reason=reason)
 
     def _apply_parameters(self, params: list[Parameter]) -> None:
-        """Put an accepted set in force at once (the plan in force is kept; the next plan uses it)."""
+        """Put an accepted set in force at once (the next plan uses it; see Guidance.reconfigure)."""
         guidance = self._guidance
         if guidance is None:
             return

@@ -177,6 +177,17 @@ def speed(s: StateSample, cfg: GuidanceConfig) -> float:
     return cfg.airspeed if cfg.airspeed > 0.0 else s.airspeed
 
 
+GEOMETRY_FIELDS = (
+    "runway_x", "runway_y", "runway_course", "runway_elevation", "downrange_mode", "downrange_length", "glide_ratio",
+)
+"""GuidanceConfig fields that say where a plan ends and how long it is: changing one obsoletes the plan in force."""
+
+
+def same_geometry(a: GuidanceConfig, b: GuidanceConfig) -> bool:
+    """Whether plans made under ``a`` still lead where ``b`` wants to go (GEOMETRY_FIELDS equal)."""
+    return all(getattr(a, name) == getattr(b, name) for name in GEOMETRY_FIELDS)
+
+
 def to_runway(s: StateSample, cfg: GuidanceConfig) -> tuple[float, float, float]:
     """(x, y, heading) in the runway frame (metres, rad; heading not wrapped)."""
     c, n = math.cos(cfg.runway_course), math.sin(cfg.runway_course)
@@ -368,7 +379,9 @@ class Guidance:
 
     Times ``now`` are the caller's clock in seconds (the node's ROS clock, so sim time in
     replay). Input freshness and replan timing use the time a sample was *received*;
-    sample stamps are only checked for going backwards or being in the future.
+    sample stamps are only checked for going backwards or being in the future. A clock
+    that jumps back (a restarted bag or simulation) makes the input stale at once, and a
+    stale input accepts a recent sample whose stamp went backwards (a restarted source).
     """
 
     def __init__(
@@ -389,13 +402,15 @@ class Guidance:
         """Whether the most recently received sample was rejected (commands say INVALID_INPUT)."""
         self._planned_sample: StateSample | None = None
         self._planned_at = -math.inf
+        self._geometry = 0
+        """Count of runway or downrange changes: a plan begun under an earlier count is not put in force."""
 
     def accept(self, s: StateSample, now: float) -> str:
         """Take a state sample; returns the rejection reason ('' if accepted)."""
         reason = state_reason(s, self.planner.cfg)
         with self._lock:
-            if not reason and self.latest is not None and s.stamp < self.latest.stamp:
-                reason = f"stamp {s.stamp:.3f} s went backwards (last {self.latest.stamp:.3f} s)"
+            if not reason:
+                reason = self._out_of_order(s, now)
             if not reason and s.stamp > now + self.future_tolerance:
                 reason = f"stamp {s.stamp:.3f} s is in the future (now {now:.3f} s)"
             if reason:
@@ -411,14 +426,31 @@ class Guidance:
             self._record_rejection(reason)
         return reason
 
+    def _out_of_order(self, s: StateSample, now: float) -> str:
+        """Why ``s``'s stamp cannot follow the latest accepted one ('' if it can)."""
+        last = self.latest
+        if last is None or s.stamp >= last.stamp:
+            return ""
+        if self._stale(now) and s.stamp >= now - self.input_timeout:
+            return ""  # the source (or the clock) restarted while the input was stale: a new sequence
+        return f"stamp {s.stamp:.3f} s went backwards (last {last.stamp:.3f} s)"
+
     def _record_rejection(self, reason: str) -> None:
         self.rejections += 1
         self.last_rejection = reason
         self.latest_rejected = True
 
     def reconfigure(self, planner: Planner, replan_period: float, input_timeout: float) -> None:
-        """Use a new planner and timing from now on; the plan in force is kept."""
+        """Use a new planner and timing from now on.
+
+        The plan in force is kept unless the runway or the downrange changed
+        (GEOMETRY_FIELDS): then it is dropped (NO_PLAN, wings level) and the latest sample is
+        planned again at once; a plan being solved meanwhile is not put in force.
+        """
         with self._lock:
+            if not same_geometry(planner.cfg, self.planner.cfg):
+                self.plan_in_force = self.last_attempt = self._planned_sample = None
+                self._geometry += 1
             self.planner = planner
             self.replan_period = replan_period
             self.input_timeout = input_timeout
@@ -429,17 +461,19 @@ class Guidance:
             s, plan = self.latest, self.plan_in_force
             if s is None or s is self._planned_sample or self._stale(now):
                 return None
-            if plan is None or now - self._planned_at >= self.replan_period:
-                return s
+            if plan is None or not 0.0 <= now - self._planned_at < self.replan_period:
+                return s  # no plan, the period is over, or the clock went back
             return s if progress(plan, s.x, s.y)[2] > self.planner.cfg.replan_deviation else None
 
     def plan(self, s: StateSample, now: float) -> Plan:
         """Plan from ``s`` (slow: call from a worker); the plan is put in force if OK."""
         with self._lock:
-            previous = self.plan_in_force
+            previous, planner, geometry = self.plan_in_force, self.planner, self._geometry
             self._planned_sample, self._planned_at = s, now
-        p = self.planner.plan(s, previous)
+        p = planner.plan(s, previous)
         with self._lock:
+            if geometry != self._geometry:
+                return p  # made for the runway or downrange before a change
             self.last_attempt = p
             if p.ok:
                 self.plan_in_force = p
@@ -470,4 +504,5 @@ class Guidance:
             return now - self.received_at
 
     def _stale(self, now: float) -> bool:
-        return now - self.received_at > self.input_timeout
+        """Input older than input_timeout, or received 'after' now (the clock went back)."""
+        return not 0.0 <= now - self.received_at <= self.input_timeout
