@@ -258,7 +258,7 @@ def solve(
     if reason:
         return _failed(problem, SolveStatus.INFEASIBLE, reason)
     p = problem
-    history = np.empty((options.steps + 1, 2, p.nodes + 1)) if record else _no_history(p.nodes)
+    history = np.full((options.steps + 1, 2, p.nodes + 1), np.nan) if record else _no_history(p.nodes)
     steps, newton_steps = options.steps, options.newton_steps
     if guess is None:
         guess_code, code, solves, fallbacks, unpacked = _kernels.solve_from_line(
@@ -316,7 +316,9 @@ def solve_approach(
 
 
 def turn_branches(psi0: float) -> tuple[float, float]:
-    """(right, left) 2 pi branches of a heading: in [0, 2 pi) and [-2 pi, 0)."""
+    """(right, left) 2 pi branches of a heading: in [0, 2 pi) and [-2 pi, 0); NaN for NaN or inf."""
+    if not math.isfinite(psi0):
+        return math.nan, math.nan  # each solve then reports INVALID_INPUT
     right = math.fmod(psi0, TWO_PI)
     if right < 0.0:
         right += TWO_PI

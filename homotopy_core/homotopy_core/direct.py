@@ -28,6 +28,7 @@ of factorizations is fixed by :class:`DirectOptions` alone (see
 from __future__ import annotations
 
 import math
+import numbers
 from dataclasses import dataclass, field
 from typing import Protocol
 
@@ -35,7 +36,7 @@ import numpy as np
 import scipy.linalg
 import scipy.sparse
 
-from .homotopy import RK4_STAGES, SingularSystemError, rk4_step
+from .homotopy import RK4_STAGES, SingularSystemError, _whole, rk4_step
 from .result import STATUS_MESSAGES, SolveStatus
 
 INVERSE_ITERATIONS = 3
@@ -50,6 +51,12 @@ PATH_TOL = 1e-4
 the STEP-2 path; a larger value means the step jumped over the fold."""
 CONSTRAINT_TOL = 1e-8
 """Max-norm of phi_D at the optimum below which the solve is reported converged."""
+FOLD_GAP_TOL = 1e-3
+"""Largest distance in alpha from the last STEP-2 point to the predicted fold for a converged
+solve. Near the fold eta moves like sqrt(fold - alpha), so the optimum extrapolated linearly
+from the last two points is further off the larger this gap: on the launch problem (N = 30)
+gaps of 1e-3, 9e-3, 0.08 and 0.2 gave J errors of 3e-5, 1.5e-4, 5.6e-4 and 1.6e-3 (about the
+discretisation error at N = 50 for the first); the default options end 1e-7 before the fold."""
 
 
 class DirectProblem(Protocol):
@@ -60,6 +67,11 @@ class DirectProblem(Protocol):
 
     maximize: bool
     """True to maximise J, False to minimise it."""
+
+    @property
+    def size(self) -> int:
+        """Number of unknowns n."""
+        ...
 
     def constraints(self, eta: np.ndarray) -> np.ndarray:
         """phi_D(eta), shape (m,)."""
@@ -106,14 +118,12 @@ class DirectOptions:
     corrector_steps: int = 2
 
     def __post_init__(self) -> None:
-        if int(self.step1_steps) != self.step1_steps or self.step1_steps < 1:
-            raise ValueError(f"step1_steps must be a positive integer, got {self.step1_steps!r}")
-        if not (np.isfinite(self.dalpha) and 0.0 < self.dalpha <= 1.0):
+        """Validate (ValueError), as HomotopyOptions does."""
+        _whole(self.step1_steps, "step1_steps", 1)
+        _whole(self.approach_steps, "approach_steps", 0)
+        _whole(self.corrector_steps, "corrector_steps", 0)
+        if not (isinstance(self.dalpha, numbers.Real) and math.isfinite(self.dalpha) and 0.0 < self.dalpha <= 1.0):
             raise ValueError(f"dalpha must be in (0, 1], got {self.dalpha!r}")
-        if int(self.approach_steps) != self.approach_steps or self.approach_steps < 0:
-            raise ValueError(f"approach_steps must be a non-negative integer, got {self.approach_steps!r}")
-        if int(self.corrector_steps) != self.corrector_steps or self.corrector_steps < 0:
-            raise ValueError(f"corrector_steps must be a non-negative integer, got {self.corrector_steps!r}")
 
     @property
     def step2_steps(self) -> int:
@@ -422,6 +432,8 @@ def _invalid_input(problem: DirectProblem, eta0: np.ndarray, j1_step1: float, j1
     """Why the data cannot be solved, or "" when they can."""
     if eta0.ndim != 1 or not np.all(np.isfinite(eta0)):
         return "eta0 must be a finite 1-D array"
+    if eta0.size != problem.size:
+        return f"eta0 has {eta0.size} values, the problem {problem.size} unknowns"
     if not (math.isfinite(j1_step1) and math.isfinite(j1_step2)):
         return "j1_step1 and j1_step2 must be finite"
     if (j1_step2 > j1_step1) != problem.maximize or j1_step2 == j1_step1:
@@ -461,6 +473,12 @@ def _finish(
         alpha = fold
         eta = _extrapolate_eta(tuple(path.alphas[-2:]), tuple(path.etas[-2:]), fold)
         status, message = SolveStatus.SUCCESS, f"fold of A A^T at alpha={fold:.6f}"
+        if not fold - path.alphas[-1] <= FOLD_GAP_TOL:
+            status = SolveStatus.NOT_CONVERGED
+            message += (
+                f", but STEP-2 ended {fold - path.alphas[-1]:.1e} before it (more than {FOLD_GAP_TOL:.0e}): "
+                "more approach_steps or a smaller dalpha"
+            )
     elif len(path.monitor) < 2:
         alpha, eta = 0.0, eta1
         status, message = SolveStatus.NOT_CONVERGED, "STEP-2 could not take a step: dalpha too large for this fold?"
@@ -552,7 +570,10 @@ def solve_direct(
     if not step1_residual <= CONSTRAINT_TOL:
         message = f"STEP-1 ended with |f_D| = {step1_residual:.2e}: j1_step1 may be unreachable"
         return _failure(SolveStatus.NOT_CONVERGED, message, eta1, 1.0, counter)
-    path = _step2(problem, eta1, j1_step2, options, counter)
+    try:
+        path = _step2(problem, eta1, j1_step2, options, counter)
+    except SingularSystemError as exc:  # at eta1 itself; later steps are rejected inside
+        return _failure(SolveStatus.SINGULAR_JACOBIAN, f"STEP-2: {exc}", eta1, 1.0, counter)
     result = _finish(problem, eta1, j1_step2, path, options, counter)
     if record:
         result.step1_history, result.step2_history = np.array(step1), np.array(path.etas)

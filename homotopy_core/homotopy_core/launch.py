@@ -25,6 +25,7 @@ import scipy.optimize
 import scipy.sparse
 
 from .direct import DirectOptions, DirectResult, solve_direct
+from .homotopy import _whole
 from .result import SolveStatus
 
 STATE_NAMES = ("x", "y", "vx", "vy")
@@ -248,7 +249,7 @@ def solve_launch(
     Parameters
     ----------
     nodes : int
-        Trapezoidal intervals N (at least 1).
+        Trapezoidal intervals N (at least 1; at N = 1 the Gram matrix is singular, reported as such).
     j1_step1, j1_step2 : float
         Targets of vx(1) below and above the optimum (seed: 0.8 and 1.0).
     dalpha : float
@@ -269,9 +270,9 @@ def solve_launch(
     """
     try:
         options = DirectOptions(step1_steps=step1_steps, dalpha=dalpha, corrector_steps=corrector_steps)
-        transcription = LaunchTranscription(nodes=int(nodes), altitude=float(altitude))
-        if int(nodes) != nodes or nodes < 1 or not 0.0 <= altitude < 0.5:
-            raise ValueError(f"nodes must be a positive integer and altitude in [0, 0.5), got {nodes!r}, {altitude!r}")
+        transcription = LaunchTranscription(nodes=_whole(nodes, "nodes", 1), altitude=float(altitude))
+        if not 0.0 <= altitude < 0.5:
+            raise ValueError(f"altitude must be in [0, 0.5), got {altitude!r}")
     except (TypeError, ValueError) as exc:
         return _invalid_launch(str(exc))
     with np.errstate(all="ignore"):

@@ -75,7 +75,8 @@ class ApproachResult:
     psi0 : float
         Initial heading of the problem solved (its 2*pi branch selects the turn).
     history : ndarray, shape (steps + 1, 2, nodes + 1) or None
-        Path ``(x, y)`` at every homotopy step alpha = 0, 1/steps, ..., 1, when recorded.
+        Path ``(x, y)`` at every homotopy step alpha = 0, 1/steps, ..., 1, when recorded;
+        NaN from the step a failed solve stopped at.
     """
 
     converged: bool

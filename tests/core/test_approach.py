@@ -183,6 +183,22 @@ def test_solve_both_turns_uses_turn_branches(psi0):
         assert res.status is direct.status
 
 
+@pytest.mark.parametrize("psi0", [math.inf, -math.inf, math.nan])
+def test_solve_both_turns_reports_a_non_finite_heading(psi0):
+    """Before, math.fmod(inf, 2 pi) raised out of solve_both_turns (and the CLI)."""
+    pair = solve_both_turns(X0, Y0, psi0, 3.0)
+    assert pair.right.status is pair.left.status is SolveStatus.INVALID_INPUT
+
+
+def test_recorded_history_of_a_failed_solve_is_nan_from_where_it_stopped():
+    """Before, the steps a failed solve never reached held whatever memory np.empty gave."""
+    res = solve_approach(X0, Y0, PSI_RIGHT, 2.0, nodes=20, kappa0=1e300, record=True)
+    assert not res.converged
+    reached = np.isfinite(res.history).all(axis=(1, 2))
+    assert not reached.all() and np.isnan(res.history[~reached]).all()
+    assert not reached[np.argmin(reached) :].any()  # the steps done are a prefix
+
+
 def test_solve_both_turns_passes_options_through():
     pair = solve_both_turns(X0, Y0, PSI_RIGHT, 3.0, nodes=40, steps=10, newton_steps=3)
     for res in pair:

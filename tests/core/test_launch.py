@@ -16,8 +16,9 @@ from dataclasses import dataclass
 import numpy as np
 import pytest
 import scipy.integrate
-from homotopy_core.direct import DirectOptions, solve_direct
+from homotopy_core.direct import FOLD_GAP_TOL, DirectOptions, solve_direct
 from homotopy_core.launch import (
+    ALTITUDE,
     LaunchTranscription,
     linear_tangent_optimum,
     solve_launch,
@@ -207,6 +208,10 @@ def test_targets_either_side_of_the_optimum_converge(j1_step1: float, j1_step2: 
         ({"dalpha": 0.0}, SolveStatus.INVALID_INPUT),
         ({"dalpha": math.nan}, SolveStatus.INVALID_INPUT),
         ({"step1_steps": 0}, SolveStatus.INVALID_INPUT),
+        ({"step1_steps": math.inf}, SolveStatus.INVALID_INPUT),
+        ({"nodes": math.inf}, SolveStatus.INVALID_INPUT),
+        ({"nodes": 2.5}, SolveStatus.INVALID_INPUT),
+        ({"dalpha": "0.02"}, SolveStatus.INVALID_INPUT),
         ({"altitude": 0.6}, SolveStatus.INVALID_INPUT),
         ({"j1_step2": 0.9}, SolveStatus.NOT_CONVERGED),
         ({"j1_step1": -3.0}, SolveStatus.NOT_CONVERGED),
@@ -226,6 +231,7 @@ class Circle:
     """Extremise J = eta_0 + eta_1 on the unit circle: sqrt(2) at (1, 1) / sqrt(2)."""
 
     maximize: bool
+    size: int = 2
 
     def constraints(self, eta: np.ndarray) -> np.ndarray:
         return np.array([eta @ eta - 1.0])
@@ -253,3 +259,20 @@ def test_generic_direct_method_on_a_circle(maximize: bool, targets: tuple[float,
 def test_generic_direct_method_rejects_wrong_target_order() -> None:
     result = solve_direct(Circle(True), np.array([0.9, -0.6]), 2.0, 0.5)
     assert result.status is SolveStatus.INVALID_INPUT and result.linear_solves == 0
+
+
+def test_generic_direct_method_rejects_a_guess_of_the_wrong_size() -> None:
+    """Before, a ValueError (cannot reshape) escaped solve_direct."""
+    result = solve_direct(LaunchTranscription(nodes=10), np.zeros(5), 0.8, 1.0)
+    assert result.status is SolveStatus.INVALID_INPUT and "55 unknowns" in result.message
+
+
+def test_a_path_ending_far_before_the_fold_is_not_converged() -> None:
+    """One full step and one approach step end STEP-2 at alpha = 0.5, 0.2 before the fold: the
+    extrapolated optimum is 1.6e-3 off (N = 30), so it is reported, not claimed converged."""
+    transcription = LaunchTranscription(nodes=30, altitude=ALTITUDE)
+    coarse = DirectOptions(dalpha=1.0, approach_steps=1)
+    result = solve_direct(transcription, transcription.initial_guess(), 0.8, 1.0, coarse)
+    assert result.status is SolveStatus.NOT_CONVERGED and not result.converged
+    assert "before it" in result.message
+    assert result.alpha - result.monitor[-1][0] > FOLD_GAP_TOL
