@@ -9,17 +9,20 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import os
 import re
 import sys
 import time
 from collections.abc import Sequence
 
 import numpy as np
+from matplotlib.backend_bases import FigureCanvasBase
 
 from . import warm_up
-from .approach import solve_approach, solve_both_turns
+from .approach import solve_approach, turn_branches
 from .figures import TURN_NAMES, plot_approach, plot_launch, write_all
 from .launch import linear_tangent_optimum, solve_launch
+from .problem import MIN_NODES
 from .result import ApproachResult
 
 EXIT_CONVERGED, EXIT_NOT_CONVERGED, EXIT_USAGE = 0, 1, 2
@@ -28,17 +31,38 @@ SUMMARY_ROWS = 6
 ANGLE_PATTERN = re.compile(r"^\s*([+-]?)\s*(\d*\.?\d*)\s*\*?\s*pi\s*(?:/\s*(\d*\.?\d+))?\s*$", re.IGNORECASE)
 
 
-def _angle(text: str) -> float:
-    """Angle in rad: a number, or ``[-][k][*]pi[/m]`` such as ``3pi/4`` or ``-5*pi/4``."""
-    match = ANGLE_PATTERN.match(text)
-    if match is None:
-        try:
-            return float(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"not an angle in rad: {text!r} (e.g. 2.356 or 3pi/4)") from None
-    sign, factor, divisor = match.groups()
+def _finite(value: float, text: str) -> float:
+    """``value`` (parsed from ``text``), or a usage error when it is nan or infinite."""
+    if not math.isfinite(value):
+        raise argparse.ArgumentTypeError(f"must be a finite number, got {text!r}")
+    return value
+
+
+def _finite_float(text: str) -> float:
+    """A finite real number argument (not nan or inf)."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
+    return _finite(value, text)
+
+
+def _pi_multiple(sign: str, factor: str, divisor: str | None) -> float:
+    """``[-][factor]*pi[/divisor]`` in rad from the groups of ANGLE_PATTERN; raises ZeroDivisionError."""
     value = (float(factor) if factor else 1.0) * math.pi / (float(divisor) if divisor else 1.0)
     return -value if sign == "-" else value
+
+
+def _angle(text: str) -> float:
+    """Finite angle in rad: a number, or ``[-][k][*]pi[/m]`` such as ``3pi/4`` or ``-5*pi/4``."""
+    match = ANGLE_PATTERN.match(text)
+    try:
+        value = _pi_multiple(*match.groups()) if match else float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not an angle in rad: {text!r} (e.g. 2.356 or 3pi/4)") from None
+    except ZeroDivisionError:
+        raise argparse.ArgumentTypeError(f"division by zero in angle {text!r}") from None
+    return _finite(value, text)
 
 
 def _positive_int(text: str) -> int:
@@ -52,22 +76,45 @@ def _positive_int(text: str) -> int:
     return value
 
 
+def _approach_nodes(text: str) -> int:
+    """Intervals N of an approach solve: an integer of at least the solver's MIN_NODES."""
+    value = _positive_int(text)
+    if value < MIN_NODES:
+        raise argparse.ArgumentTypeError(f"must be at least {MIN_NODES} (the solver's minimum), got {value}")
+    return value
+
+
+def _plot_file(text: str) -> str:
+    """A plot file name whose extension matplotlib can write (none: PNG, ``.png`` appended)."""
+    supported = FigureCanvasBase.get_supported_filetypes()
+    extension = os.path.splitext(text)[1][1:].lower()
+    if extension and extension not in supported:
+        raise argparse.ArgumentTypeError(
+            f"unsupported plot format {extension!r} in {text!r} (supported: {', '.join(sorted(supported))})"
+        )
+    return text
+
+
 def _parser() -> argparse.ArgumentParser:
     """Argument parser with the approach, launch and figures subcommands."""
     parser = argparse.ArgumentParser(prog="homotopy-core", description=__doc__.splitlines()[0])
     commands = parser.add_subparsers(dest="command", required=True)
     approach = commands.add_parser("approach", help="plan an emergency approach (seed sections 3-4)")
-    approach.add_argument("--x0", type=float, required=True, help="initial x, threshold at the origin")
-    approach.add_argument("--y0", type=float, required=True, help="initial y")
+    approach.add_argument("--x0", type=_finite_float, required=True, help="initial x, threshold at the origin")
+    approach.add_argument("--y0", type=_finite_float, required=True, help="initial y")
     approach.add_argument(
         "--psi0",
         type=_angle,
         required=True,
         help="initial heading in rad, e.g. 3pi/4 (write --psi0=-5pi/4 when negative)",
     )
-    approach.add_argument("--rf", type=float, required=True, help="path length to the threshold")
-    approach.add_argument("--kappa0", type=float, default=0.0, help="initial curvature (default 0: wings level)")
-    approach.add_argument("--nodes", type=_positive_int, default=100, help="intervals N (default 100)")
+    approach.add_argument("--rf", type=_finite_float, required=True, help="path length to the threshold")
+    approach.add_argument(
+        "--kappa0", type=_finite_float, default=0.0, help="initial curvature (default 0: wings level)"
+    )
+    approach.add_argument(
+        "--nodes", type=_approach_nodes, default=100, help=f"intervals N, at least {MIN_NODES} (default 100)"
+    )
     approach.add_argument("--steps", type=_positive_int, default=20, help="RK4 steps over alpha (default 20)")
     approach.add_argument(
         "--turn",
@@ -79,7 +126,9 @@ def _parser() -> argparse.ArgumentParser:
     launch.add_argument("--nodes", type=_positive_int, default=50, help="intervals N (default 50)")
     for command in (approach, launch):
         command.add_argument("--json", action="store_true", help="print the result as JSON")
-        command.add_argument("--plot", metavar="FILE", help="write a PNG plot of the result")
+        command.add_argument(
+            "--plot", type=_plot_file, metavar="FILE", help="write a plot of the result (format from the extension)"
+        )
     figures = commands.add_parser("figures", help="write the seed's Fig. 1-3 and 5-7 as PNG files")
     figures.add_argument("--out", required=True, metavar="DIR", help="output directory")
     return parser
@@ -146,17 +195,26 @@ def _timed(solve, *args, **kwargs):
     return result, time.perf_counter() - start
 
 
+def _solve_turns(args: argparse.Namespace) -> dict[str, tuple[ApproachResult, float]]:
+    """(result, wall seconds) per turn, each solve timed on its own.
+
+    Keys are ``given`` for ``--turn given``, else ``right`` and ``left`` (the 2 pi branches of
+    :func:`~homotopy_core.approach.turn_branches`, as :func:`~homotopy_core.approach.solve_both_turns`).
+    """
+    if args.turn == "given":
+        headings = {"given": args.psi0}
+    else:
+        headings = dict(zip(("right", "left"), turn_branches(args.psi0), strict=True))
+    options = {"nodes": args.nodes, "steps": args.steps, "kappa0": args.kappa0}
+    return {turn: _timed(solve_approach, args.x0, args.y0, psi0, args.rf, **options) for turn, psi0 in headings.items()}
+
+
 def _run_approach(args: argparse.Namespace) -> int:
     """The approach subcommand."""
     warm_up(args.nodes)
-    data = (args.x0, args.y0, args.psi0, args.rf)
-    if args.turn == "both":
-        pair, seconds = _timed(solve_both_turns, *data, nodes=args.nodes, steps=args.steps, kappa0=args.kappa0)
-        results = {"right": pair.right, "left": pair.left}
-        records = {turn: _approach_record(result, seconds / 2) for turn, result in results.items()}
-    else:
-        result, seconds = _timed(solve_approach, *data, nodes=args.nodes, steps=args.steps, kappa0=args.kappa0)
-        results, records = {"given": result}, {"given": _approach_record(result, seconds)}
+    solved = _solve_turns(args)
+    results = {turn: result for turn, (result, _) in solved.items()}
+    records = {turn: _approach_record(result, seconds) for turn, (result, seconds) in solved.items()}
     if args.json:
         print(json.dumps(_json_safe(records["given"] if args.turn == "given" else records), indent=2))
     else:

@@ -13,6 +13,7 @@ import numpy as np
 import pytest
 from homotopy_core.cli import _angle, main
 from homotopy_core.launch import linear_tangent_optimum
+from homotopy_core.problem import MIN_NODES
 from matplotlib.image import imread
 
 import homotopy_core
@@ -114,6 +115,82 @@ def test_infeasible_approach_exits_1_with_strict_json(capsys) -> None:
 def test_usage_errors_exit_2(capsys, argv: list[str]) -> None:
     assert main(argv) == 2
     assert "error" in capsys.readouterr().err
+
+
+def _usage_error(capsys, argv: list[str]) -> str:
+    """The error line of a usage error (exit 2, nothing on stdout, no traceback)."""
+    assert main(argv) == 2
+    captured = capsys.readouterr()
+    assert captured.out == "" and "Traceback" not in captured.err
+    return captured.err.strip().splitlines()[-1]
+
+
+@pytest.mark.parametrize("angle", ["pi/0", "3pi/0.0", "-5*pi/00"])
+def test_angle_division_by_zero_is_usage_error(capsys, angle: str) -> None:
+    argv = ["approach", "--x0", "-1", "--y0", "-0.5", f"--psi0={angle}", "--rf", "2"]
+    line = _usage_error(capsys, argv)
+    assert "argument --psi0" in line and "division by zero" in line
+
+
+def _seed_with(option: str, value: str) -> list[str]:
+    """SEED_FIG1 (with --kappa0 0) with one option's value replaced, as ``option=value`` (may be negative)."""
+    argv = [*SEED_FIG1, "--kappa0", "0"]
+    index = argv.index(option)
+    return [*argv[:index], f"{option}={value}", *argv[index + 2 :]]
+
+
+@pytest.mark.parametrize(
+    ("option", "value"),
+    [
+        ("--x0", "nan"),
+        ("--y0", "inf"),
+        ("--psi0", "nan"),
+        ("--psi0", "-inf"),
+        pytest.param("--psi0", "9" * 400 + "pi", id="--psi0-huge_pi"),
+        ("--rf", "inf"),
+        ("--rf", "1e400"),
+        ("--kappa0", "-inf"),
+    ],
+)
+def test_non_finite_numbers_are_usage_errors(capsys, tmp_path: Path, option: str, value: str) -> None:
+    plot = tmp_path / "plan.png"
+    line = _usage_error(capsys, [*_seed_with(option, value), "--plot", str(plot)])
+    assert f"argument {option}" in line and "finite" in line
+    assert not plot.exists()
+
+
+@pytest.mark.parametrize("nodes", [str(MIN_NODES - 1), "2"])
+def test_nodes_below_solver_minimum_is_usage_error(capsys, nodes: str) -> None:
+    line = _usage_error(capsys, [*SEED_FIG1, "--nodes", nodes])
+    assert "argument --nodes" in line and str(MIN_NODES) in line
+
+
+def test_nodes_at_solver_minimum_runs(capsys) -> None:
+    code, record = _run_json(capsys, [*SEED_FIG1, "--nodes", str(MIN_NODES), "--steps", "2", "--json"])
+    assert code in (0, 1) and len(record["trajectory"]["x"]) == MIN_NODES + 1
+
+
+@pytest.mark.parametrize("command", [SEED_FIG1, ["launch", "--nodes", "10"]])
+def test_unsupported_plot_format_is_usage_error_before_solving(capsys, tmp_path: Path, command: list[str]) -> None:
+    plot = tmp_path / "out.xyz"
+    line = _usage_error(capsys, [*command, "--plot", str(plot)])
+    assert "argument --plot" in line and "xyz" in line and "png" in line
+    assert not plot.exists()
+
+
+@pytest.mark.parametrize("name", ["plan.PNG", "plan.svg", "plan"])
+def test_supported_plot_formats_are_accepted(tmp_path: Path, name: str) -> None:
+    assert main([*SEED_FIG1, "--nodes", "20", "--steps", "5", "--plot", str(tmp_path / name)]) == 0
+    assert {path.suffix.lower() for path in tmp_path.iterdir()} == {Path(name).suffix.lower() or ".png"}
+
+
+def test_both_turns_times_are_per_turn(capsys) -> None:
+    """Each turn reports its own solve's time (before, both got half of the pair's)."""
+    argv = ["approach", "--x0", "-1", "--y0", "-0.5", "--psi0", "3pi/4", "--rf", "3", "--turn", "both", "--json"]
+    code, record = _run_json(capsys, [*argv, "--nodes", "20", "--steps", "5"])
+    assert code == 0
+    right, left = record["right"]["time_s"], record["left"]["time_s"]
+    assert right > 0.0 and left > 0.0 and right != left
 
 
 def test_help_exits_0(capsys) -> None:
