@@ -11,7 +11,7 @@ import math
 
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from geometry_msgs.msg import PoseStamped, Quaternion
+from geometry_msgs.msg import PoseStamped, Quaternion, Vector3
 from homotopy_guidance_msgs.msg import AircraftState, ApproachPath, BankCommand
 from nav_msgs.msg import Odometry, Path
 
@@ -48,8 +48,8 @@ def state_to_sample(msg: AircraftState) -> StateSample:
                        heading=msg.heading, airspeed=msg.airspeed, bank=msg.bank_angle)
 
 
-def yaw_and_roll(q: Quaternion) -> tuple[float, float]:
-    """(yaw, roll) of a quaternion (normalised first); ValueError if it is zero or not finite."""
+def _unit(q: Quaternion) -> tuple[float, float, float, float]:
+    """(w, x, y, z) of ``q`` normalised; ValueError if it is zero or not finite."""
     values = (q.w, q.x, q.y, q.z)
     if not all(math.isfinite(v) for v in values):
         raise ValueError("non-finite orientation quaternion")
@@ -57,24 +57,42 @@ def yaw_and_roll(q: Quaternion) -> tuple[float, float]:
     if not norm > 1e-9 or not math.isfinite(norm):
         raise ValueError("zero orientation quaternion")
     w, x, y, z = (v / norm for v in values)
+    return w, x, y, z
+
+
+def yaw_and_roll(q: Quaternion) -> tuple[float, float]:
+    """(yaw, roll) of a quaternion (normalised first); ValueError if it is zero or not finite."""
+    w, x, y, z = _unit(q)
     yaw = math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
     roll = math.atan2(2.0 * (w * x + y * z), 1.0 - 2.0 * (x * x + y * y))
     return yaw, roll
+
+
+def rotate(q: Quaternion, v: Vector3) -> tuple[float, float, float]:
+    """``v`` rotated by the (normalised) quaternion ``q``: body to parent frame."""
+    w, qx, qy, qz = _unit(q)
+    tx, ty, tz = 2.0 * (qy * v.z - qz * v.y), 2.0 * (qz * v.x - qx * v.z), 2.0 * (qx * v.y - qy * v.x)
+    return (v.x + w * tx + qy * tz - qz * ty, v.y + w * ty + qz * tx - qx * tz, v.z + w * tz + qx * ty - qy * tx)
 
 
 def odometry_to_sample(msg: Odometry) -> StateSample:
     """nav_msgs/Odometry -> StateSample; ValueError (with the reason) for a bad quaternion.
 
     REP-105: the pose is in ``header.frame_id`` (the ENU frame), the twist in
-    ``child_frame_id`` (body); the speed is the norm of the linear twist, which a rotation
-    between the two frames does not change. Heading is the yaw of the pose.
+    ``child_frame_id`` (body), so the twist is rotated by the pose's orientation into ENU.
+    Heading is the ground track of that velocity (not the body yaw: they differ by the
+    crab angle in a crosswind), speed its horizontal part (the sink rate plays no part in
+    the turn); with no horizontal velocity the heading is the yaw (and the speed 0 is
+    rejected by the planner). Bank is the pose's roll.
     """
-    pose, v = msg.pose.pose, msg.twist.twist.linear
+    pose = msg.pose.pose
     yaw, roll = yaw_and_roll(pose.orientation)
-    speed = math.sqrt(v.x * v.x + v.y * v.y + v.z * v.z)
+    east, north, _ = rotate(pose.orientation, msg.twist.twist.linear)
+    speed = math.hypot(east, north)
+    heading = math.atan2(north, east) if speed > 0.0 else yaw
     p = pose.position
     return StateSample(stamp=to_seconds(msg.header.stamp), frame_id=msg.header.frame_id, x=p.x, y=p.y, z=p.z,
-                       heading=yaw, airspeed=speed, bank=roll)
+                       heading=heading, airspeed=speed, bank=roll)
 
 
 def yaw_quaternion(yaw: float) -> Quaternion:

@@ -9,7 +9,7 @@ std_msgs/Header header
 # Position of the aircraft (m, ENU in header.frame_id; x = east, y = north, z = altitude).
 geometry_msgs/Point position
 
-# Track heading (rad, ENU yaw of the ground track, counter-clockwise from east, in [-pi, pi]).
+# Track heading (rad, ENU yaw of the ground track, counter-clockwise from east; any finite value, taken modulo 2 pi).
 float64 heading
 
 # True airspeed (m/s, > 0).

@@ -1,13 +1,18 @@
 # An approach path planned by the homotopy method: the curve of fixed length that
 # minimises the curvature-rate cost J = integral of (d kappa / ds)^2 / 2 ds.
-# Every sample array below has the same length N (N = 0 when status != STATUS_OK
-# and no path is available); sample i is at arc length arc_length[i].
+# Every sample array below has the same length N; sample i is at arc length arc_length[i].
+# On the approach_path topic, status, message, residual_norm, linear_solves, solve_time
+# and header.stamp describe the latest planning attempt, while downrange, cost,
+# turn_direction and the arrays are the plan in force (the one bank_command follows),
+# which a failed attempt leaves unchanged; N = 0 and downrange = cost = NaN when no plan
+# is in force. The plan_approach service returns its own attempt's path, also when it
+# failed (NOT_CONVERGED: the last iterate; N = 0 when nothing was solved).
 # Frames: positions and headings are in the ENU frame named by header.frame_id;
 # headings follow REP-103 (yaw counter-clockwise from east).
 
 # Status constants (nondimensional codes).
 uint8 STATUS_OK=0              # converged; the arrays hold the plan
-uint8 STATUS_NOT_CONVERGED=1   # solver stopped before its tolerance; arrays hold the last iterate
+uint8 STATUS_NOT_CONVERGED=1   # solver stopped before its tolerance (see the header above for the arrays)
 uint8 STATUS_INFEASIBLE=2      # no path of the requested length / turn exists
 uint8 STATUS_INVALID_INPUT=3   # the input state or request was malformed (NaN, airspeed <= 0, ...)
 uint8 STATUS_STALE=4           # the aircraft state was older than the allowed age
@@ -18,7 +23,7 @@ int8 TURN_RIGHT=-1             # clockwise seen from above (negative curvature)
 int8 TURN_STRAIGHT=0           # no net turn
 int8 TURN_LEFT=1               # counter-clockwise seen from above (positive curvature)
 
-# header.stamp: time the plan was made (s, ROS time).
+# header.stamp: stamp of the aircraft state the attempt planned from (s, ROS time).
 # header.frame_id: the ENU frame of x, y and heading below.
 std_msgs/Header header
 
@@ -65,5 +70,6 @@ float64[] curvature
 float64[] curvature_rate
 
 # Bank angle for a coordinated turn at each sample (rad, REP-103 roll: right wing down
-# positive, so a left turn has negative bank): tan(bank) = -curvature * V^2 / g.
+# positive, so a left turn has negative bank): tan(bank) = -curvature * V^2 / g, V the
+# speed the plan was made for (the airspeed parameter if > 0, else the state's airspeed).
 float64[] bank_angle

@@ -21,7 +21,7 @@ float64 bank_angle
 # Commanded bank rate, d bank_angle / dt (rad/s, REP-103 sign).
 float64 bank_rate
 
-# Path length left to fly along the plan from the current point (m).
+# Path length left to fly along the plan from the current point (m; 0 when no plan is followed).
 float64 remaining_downrange
 
 # Validity of this command: one of the STATUS_* constants above (nondimensional).

@@ -96,7 +96,7 @@ def odom_msg(stamp: float, scenario: tuple, quaternion_scale: float = 1.0,
     p.position.x, p.position.y, p.position.z = x, y, ELEVATION + scenario[3] / GLIDE_RATIO
     w, z = quaternion or (math.cos(heading / 2), math.sin(heading / 2))
     p.orientation.w, p.orientation.z = w * quaternion_scale, z * quaternion_scale
-    # Body frame (child_frame_id): forward and sinking; the speed is the norm.
+    # Body frame (child_frame_id): forward and sinking; the planner takes the horizontal part.
     msg.twist.twist.linear.x, msg.twist.twist.linear.z = speed * 0.8, -speed * 0.6
     return msg
 
@@ -254,7 +254,7 @@ def test_turn_direction_sets_the_signs_of_curvature_and_bank(module_node, scenar
 def test_odometry_drives_the_planner(module_node):
     probe = module_node
     t0 = probe.now()
-    # A non-unit quaternion (x3) must be normalised; the speed is the norm of the body twist.
+    # A non-unit quaternion (x3) must be normalised; the twist is rotated into ENU.
     plan = probe.drive(lambda t: odom_msg(t, RIGHT_BASE, quaternion_scale=3.0),
                        lambda: probe.plan_after(t0, OK), "a plan from odometry")
     assert plan.turn_direction == -1
