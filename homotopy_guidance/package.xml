@@ -17,6 +17,14 @@
   <exec_depend>diagnostic_msgs</exec_depend>
   <exec_depend>lifecycle_msgs</exec_depend>
   <exec_depend>homotopy_guidance_msgs</exec_depend>
+  <exec_depend>builtin_interfaces</exec_depend>
+  <exec_depend>rcl_interfaces</exec_depend>
+  <exec_depend>rosgraph_msgs</exec_depend>
+  <exec_depend>python3-numpy</exec_depend>
+  <exec_depend>python3-yaml</exec_depend>
+  <exec_depend>python3-matplotlib</exec_depend>
+  <!-- Not rosdep keys, installed from the lock by ros2_ws/bootstrap.sh: homotopy_core (this
+       repository) and rosbags (bag replay and recording, no rosbag2 wheels exist). -->
 
   <export>
     <build_type>ament_python</build_type>

@@ -7,6 +7,7 @@ bank angle = REP-103 roll (right wing down positive).
 
 from __future__ import annotations
 
+import array
 import math
 
 from builtin_interfaces.msg import Time
@@ -118,7 +119,7 @@ def approach_path(attempt: Plan, in_force: Plan | None) -> ApproachPath:
         msg.downrange, msg.cost = float(in_force.downrange), float(in_force.cost)
         msg.turn_direction = int(in_force.turn_direction)
         for name in ("arc_length", "x", "y", "heading", "curvature", "curvature_rate", "bank_angle"):
-            setattr(msg, name, getattr(in_force, name).astype(float).tolist())
+            setattr(msg, name, array.array("d", getattr(in_force, name).astype(float).tobytes()))
     return msg
 
 
@@ -162,6 +163,7 @@ def diagnostics(name: str, stamp: Time, cmd: Command, attempt: Plan | None, inpu
         "linear solves": str(attempt.linear_solves) if attempt else "0",
         "turn": str(attempt.turn_direction) if attempt else "0",
         "downrange [m]": _number(attempt.downrange, ".1f") if attempt else "nan",
+        "cross track [m]": _number(cmd.cross_track, ".1f"),
         "input age [s]": _number(input_age, ".3f"),
         "rejections": str(rejections),
         "last rejection": last_rejection,

@@ -584,7 +584,7 @@ def test_command_timer_keeps_its_rate_while_planning(spawn_ros, ros_node):
     assert len(plans) >= 20 and busy > 0.2, stats
     # A timer blocked by the solves would lose a large part of its periods (rcl skips missed
     # periods, so the count shows it) and have gaps of a solve time. Bounds leave room for a
-    # loaded 2-core machine (measured there: 90-100 % of the periods, p95 gap 36-41 ms); max
+    # loaded 2-core machine (measured: 90-100 % of the periods, p95 gap 25-41 ms, the most on a loaded CI run); max
     # gaps depend on the load and are not asserted.
     assert len(stamps) >= 0.8 * rate * window, stats
     assert np.percentile(gaps, 50) == pytest.approx(1.0 / rate, rel=0.1), stats
