@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import functools
 import math
+import numbers
 from typing import NamedTuple
 
 import numpy as np
@@ -267,6 +268,9 @@ def solve(
         if guess_code != SOLVED:
             return _failed(problem, *_GUESS_FAILURES[guess_code])
         costate_solves = 1
+    elif not (isinstance(guess_length_scale, numbers.Real) and 0.0 < guess_length_scale < math.inf):
+        reason = f"guess_length_scale must be finite and > 0, got {guess_length_scale!r}"
+        return _failed(problem, SolveStatus.INVALID_INPUT, reason)
     else:
         z0 = regrid_guess(guess, problem, guess_length_scale)
         if not np.isfinite(z0).all():

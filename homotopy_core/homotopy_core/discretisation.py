@@ -91,8 +91,9 @@ def residual(z: np.ndarray, problem: ApproachProblem) -> np.ndarray:
 def jacobian(z: np.ndarray, problem: ApproachProblem) -> sp.csr_array:
     """Sparse Jacobian df/dz, shape (6 N + 8, 6 (N + 1) + 2), assembled from COO triplets.
 
-    Used to check :func:`residual` against finite differences, to check the structured
-    solver, and by the costate estimate (its lam columns are P of seed Eq. 16).
+    The reference the compiled kernels are tested against: checked against finite
+    differences of :func:`residual`, it checks the structured solver and the costate
+    estimate (its lam columns are P of seed Eq. 16). The solver itself never assembles it.
     """
     n = problem.nodes
     h = problem.rf / n

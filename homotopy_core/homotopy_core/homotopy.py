@@ -38,7 +38,10 @@ class HomotopyOptions:
     newton_steps : int
         Newton corrector steps after the integration.
     tol : float
-        Max-norm of f below which the solve is reported converged.
+        Max-norm of f below which the solve is reported converged. Absolute: f's costate
+        rows scale like 1 / L**4 with the length unit L, so state a problem in units where
+        the distance to the threshold is of order 1 (as ``homotopy_guidance`` does; the
+        seed's figures are); Fig. 1 in units 1000 times smaller has |f| = 5e-6 at the same path.
     """
 
     steps: int = 20

@@ -28,12 +28,12 @@ from .direct import DirectOptions, DirectResult, solve_direct
 from .homotopy import _whole
 from .result import SolveStatus
 
-STATE_NAMES = ("x", "y", "vx", "vy")
 NODE_SIZE = 5
 """Unknowns per node: x, y, vx, vy, theta."""
 X, Y, VX, VY, THETA = range(NODE_SIZE)
 ALTITUDE = 0.2
-"""Final altitude of the seed's example."""
+"""Final altitude y(1). The seed names it only as "the specified altitude" (指定高度); 0.2
+gives the linear-tangent optimum J* = 0.9364, the seed's J = 0.937."""
 GUESS_FINAL_STATE = (0.3, 0.2, 0.6, 0.4)
 """Final (x, y, vx, vy) of the crude initial guess: states linear in t from rest."""
 
@@ -166,7 +166,8 @@ class LaunchResult:
     constraint_norm : float
         Max-norm of phi_D (dynamics, initial state, final altitude).
     linear_solves : int
-        Cholesky factorizations; fixed by the options alone.
+        Cholesky factorizations: ``DirectOptions.linear_solves``, fixed by the options, for a
+        solve that runs to its end; fewer when it fails or STEP-2 stops early at the fold.
     t, x, y, vx, vy, theta : ndarray, shape (nodes + 1,)
     step1_history, step2_history : ndarray, shape (steps + 1, 5, nodes + 1) or None
         ``[x, y, vx, vy, theta]`` over t after every STEP-1 / STEP-2 step (``record=True``).

@@ -352,6 +352,13 @@ def test_non_finite_guess_is_reported():
     _assert_failed(res, SolveStatus.NON_FINITE)
 
 
+@pytest.mark.parametrize("scale", [0.0, -1.0, math.inf, math.nan, "1"])
+def test_a_guess_length_scale_that_is_not_positive_is_invalid_input(scale):
+    """Before, -1 came back SINGULAR_JACOBIAN and 0 NON_FINITE: the caller's error, not the solver's."""
+    res = solve(ApproachProblem(*FIG1), guess=solve_approach(*FIG1), guess_length_scale=scale)
+    _assert_failed(res, SolveStatus.INVALID_INPUT)
+
+
 @pytest.mark.parametrize(
     "case",
     [FIG1, (X0, Y0, -3.0, 1.2), (X0, Y0, 5.5, 1.5)],
