@@ -286,18 +286,25 @@ BAD_INPUTS = {
 def test_bad_input_is_rejected_with_a_reason(module_node, kind):
     probe = module_node
     make, reason = BAD_INPUTS[kind]
-    plan = probe.settle(LEFT_BASE)
+    probe.settle(LEFT_BASE)
     rejections = int(probe.diag_after(len(probe.diagnostics) - 1, lambda v: True)["rejections"])
     n_diag, n_cmd, n_paths = len(probe.diagnostics), len(probe.commands), len(probe.paths)
-    diag = probe.drive(make, lambda: probe.diag_after(n_diag, lambda v: v["level"] == DiagnosticStatus.WARN and
-                                                       v["message"].startswith("INVALID_INPUT")),
+    bad_stamps = set()
+
+    def make_and_note(t: float):
+        msg = make(t)
+        bad_stamps.add(seconds(msg.header.stamp))
+        return msg
+
+    diag = probe.drive(make_and_note, lambda: probe.diag_after(n_diag, lambda v: v["level"] == DiagnosticStatus.WARN
+                                                                and v["message"].startswith("INVALID_INPUT")),
                        "a WARN diagnostic of the rejection")
     assert reason in diag["last rejection"] and reason in diag["message"]
     assert int(diag["rejections"]) > rejections
     cmd = probe.wait(lambda: probe.command_after(n_cmd, INVALID_INPUT), "an INVALID_INPUT bank_command")
     assert math.isfinite(cmd.bank_angle) and abs(cmd.bank_angle) <= MAX_BANK
-    # Rejected input is never planned from: no approach_path came of it, the plan in force stands.
-    assert all(seconds(p.header.stamp) <= seconds(plan.header.stamp) + 1.0 for p in probe.paths[n_paths:])
+    # Rejected input is never planned from: no approach_path carries a rejected sample's stamp.
+    assert bad_stamps and not bad_stamps & {seconds(p.header.stamp) for p in probe.paths[n_paths:]}
     probe.process.check_alive()
     probe.settle(LEFT_BASE)  # and a valid state afterwards is planned again
 
@@ -378,7 +385,9 @@ def test_plan_approach_service_leaves_the_plan_in_force(module_node):
     assert bad.status == INVALID_INPUT and "turn" in bad.message
     short = probe.call(client, PlanApproach.Request(state=state_msg(probe.now(), TOO_SHORT))).path
     assert short.status == INFEASIBLE and len(short.x) == 0
-    assert len(probe.paths) == n_paths  # the service published nothing
+    # The service published nothing (the topic may carry a periodic replan of the last state meanwhile).
+    served = {seconds(p.header.stamp) for p in (path, auto, bad, short)}
+    assert not served & {seconds(p.header.stamp) for p in probe.paths[n_paths:]}
     latched = latched_now(probe)
     assert latched.x == in_force.x and latched.turn_direction == in_force.turn_direction == 1
 
