@@ -47,16 +47,22 @@ real time (0: as fast as the lock-step allows). Every ``approach_path``, ``bank_
 ``/diagnostics`` message the node publishes is recorded into OUTPUT_BAG (bag time = sim time);
 offline, the same three topics are written with the node's own conversions.
 
-Errors: missing/unknown/truncated bags, undecodable messages and bad parameters print one line
-and exit with code 2; the output bag is closed properly in every case, keeping what was written.
-Exit code 1: the live node failed or diverged.
+Errors: missing/unknown/truncated bags, undecodable messages, bad parameters (a value of another
+type than the node declares, or out of the node's range) and output paths that cannot be written
+(``--out`` exists or ``--report`` cannot be created there: checked before the replay starts)
+print one line and exit with code 2; the output bag is closed properly in every case, keeping
+what was written. Unknown parameter names in ``--params`` are named in a warning on stderr (the
+node ignores them too). If the report figure cannot be written after the replay, the summary is
+still printed, then the error (exit code 2). Exit code 1: the live node failed or diverged.
 """
 
 from __future__ import annotations
 
 import argparse
+import difflib
 import json
 import math
+import os
 import statistics
 import sys
 import time
@@ -120,17 +126,77 @@ def params_from_file(path: str | Path | None) -> dict[str, Any]:
     return values
 
 
-def settings_from(values: Mapping[str, Any]) -> Any:
-    """The node's validated Settings from parameter overrides on top of the node's defaults."""
-    from homotopy_guidance.node import PARAMS, Settings
+ROS_PARAMS = ("use_sim_time",)
+"""Parameters every ROS node has: known, but set by the tools themselves (the node runs on sim time)."""
+
+
+def param_problem(p: Any, value: Any) -> str:  # noqa: ANN401
+    """Why ``value`` cannot be node parameter ``p``, or ''.
+
+    The node's rules: the type of the declared default (an integer is fine for a double, nothing
+    else converts, as ROS parameters are strictly typed) and the descriptor's range.
+    """
+    default = p.default
+    number = isinstance(value, (int, float)) and not isinstance(value, bool)
+    if isinstance(default, bool):
+        ok, kind = isinstance(value, bool), "a boolean (true or false)"
+    elif isinstance(default, int):
+        ok, kind = number and isinstance(value, int), "an integer"
+    elif isinstance(default, float):
+        ok, kind = number, "a number"
+    else:
+        ok, kind = isinstance(value, str), "a string"
+    if not ok:
+        return f"{p.name} must be {kind}, not {value!r} ({type(value).__name__})"
+    if p.low is not None and not p.low <= value <= p.high:
+        return f"{p.name} = {value!r} is out of the node's range [{p.low:g}, {p.high:g}]"
+    return ""
+
+
+def unknown_params(values: Mapping[str, Any]) -> list[str]:
+    """Names in ``values`` that are no parameter of the node, each with the likely meant one if any."""
+    from homotopy_guidance.node import PARAM_BY_NAME
+
+    unknown = []
+    for name in sorted(set(values) - set(PARAM_BY_NAME) - set(ROS_PARAMS)):
+        close = difflib.get_close_matches(name, list(PARAM_BY_NAME), n=1)
+        unknown.append(f"{name} (did you mean {close[0]}?)" if close else name)
+    return unknown
+
+
+def warn_unknown_params(values: Mapping[str, Any], source: str | Path, prog: str) -> None:
+    """One warning line on stderr naming the unknown parameter names of ``source``, if any."""
+    unknown = unknown_params(values)
+    if unknown:
+        print(f"{prog}: warning: {source}: unknown parameter name(s), ignored: {', '.join(unknown)}",
+              file=sys.stderr)
+
+
+def settings_from(values: Mapping[str, Any]) -> Any:  # noqa: ANN401
+    """The node's validated Settings from parameter overrides on top of the node's defaults.
+
+    BagError (exit code 2) for a value of the wrong type or out of range (:func:`param_problem`)
+    and for an inconsistent set; unknown names are ignored (see :func:`unknown_params`).
+    """
+    from homotopy_guidance.node import PARAM_BY_NAME, PARAMS, Settings
 
     merged = {p.name: p.default for p in PARAMS}
+    problems = []
     for name, value in values.items():
-        if name in merged and name != "use_sim_time":
-            default = merged[name]
-            merged[name] = float(value) if isinstance(default, float) and isinstance(value, int) else value
-    settings = Settings.from_values(merged)
-    reason = settings.invalid_reason()
+        if name in PARAM_BY_NAME and name not in ROS_PARAMS:
+            p = PARAM_BY_NAME[name]
+            problem = param_problem(p, value)
+            if problem:
+                problems.append(problem)
+            else:
+                merged[name] = float(value) if isinstance(p.default, float) else value
+    if problems:
+        raise BagError(f"invalid parameters: {'; '.join(problems)}")
+    try:
+        settings = Settings.from_values(merged)
+        reason = settings.invalid_reason()
+    except (TypeError, ValueError) as err:
+        reason = str(err)
     if reason:
         raise BagError(f"invalid parameters: {reason}")
     return settings
@@ -152,9 +218,11 @@ def node_params_file(values: Mapping[str, Any], path: str | Path) -> Path:
     return path
 
 
-def new_guidance(settings: Any) -> Guidance:
-    """The Guidance the node builds in on_configure (planner warmed up)."""
+def new_guidance(settings: Any, note: Callable[[str], None] | None = None) -> Guidance:  # noqa: ANN401
+    """The Guidance the node builds in on_configure (planner warmed up; ``note`` told before, it may take a while)."""
     planner = Planner(settings.guidance)
+    if note is not None:
+        note("compiling/loading the solver (numba; up to ~20 s on a cold cache) ...")
     planner.warm_up()
     return Guidance(planner, settings.replan_period, settings.input_timeout)
 
@@ -219,7 +287,7 @@ def run_offline(source: Any, settings: Any, out: OutputBag | None = None,  # noq
     """Feed ``(t_ns, sample, raw)`` items in bag time through Guidance (no DDS); outputs into ``out``."""
     from homotopy_guidance import conversions
 
-    guidance, rec = new_guidance(settings), rec if rec is not None else Record()
+    guidance, rec = new_guidance(settings, getattr(progress, "note", None)), rec if rec is not None else Record()
     frame, name = settings.guidance.frame_id, "homotopy_guidance"
 
     def on_plan(p: Plan, now: float) -> None:
@@ -314,6 +382,11 @@ class Progress:
         self.tty = sys.stderr.isatty()
         self._last, self._quarter = 0.0, 0
 
+    def note(self, text: str) -> None:
+        """One line on stderr (unless disabled), e.g. before a slow step."""
+        if self.enabled:
+            print(f"{self.label}: {text}", file=sys.stderr, flush=True)
+
     def __call__(self, done: int, total: int) -> None:
         if not self.enabled or total < self.minimum:
             return
@@ -354,7 +427,13 @@ def main(args: list[str] | None = None) -> int:
     ns = parse_args(args)
     rec, out, source = Record(), None, None
     try:
-        settings = settings_from(params_from_file(ns.params))
+        if ns.out:
+            check_output_path(ns.out, "--out")
+        if ns.report:
+            check_report_path(ns.report)
+        values = params_from_file(ns.params)
+        warn_unknown_params(values, ns.params, "homotopy_guidance_replay")
+        settings = settings_from(values)
         if ns.params is None:
             g = settings.guidance
             print(f"homotopy_guidance_replay: no --params: default parameters (runway threshold at "
@@ -381,8 +460,47 @@ def main(args: list[str] | None = None) -> int:
         print(f"homotopy_guidance_replay: error: {ns.input}: topic {source.topic.name} has no messages",
               file=sys.stderr)
         return 2
-    report_and_print(rec, settings, ns, source, out)
-    return 0
+    return report_and_print(rec, settings, ns, source, out)
+
+
+def check_output_path(path: str | Path, option: str, overwrite: bool = False) -> None:
+    """BagError (exit code 2) unless ``path`` can be written, before the work that makes it starts.
+
+    It must not exist (unless ``overwrite``; then it must not be a directory), and its nearest
+    existing ancestor must be a writable directory (the missing ones are created when writing).
+    """
+    p = Path(path)
+    try:
+        if p.exists() or p.is_symlink():
+            if not overwrite:
+                raise BagError(f"{option} {p} exists already; not overwriting it")
+            if p.is_dir():
+                raise BagError(f"{option} {p} is a directory")
+        parent = p.absolute().parent
+        while not parent.exists() and parent != parent.parent:
+            parent = parent.parent
+        if not parent.is_dir():
+            raise BagError(f"{option} {p} cannot be created: {parent} is not a directory")
+        if not os.access(parent, os.W_OK | os.X_OK):
+            raise BagError(f"{option} {p} cannot be created: {parent} is not writable")
+    except OSError as err:
+        raise BagError(f"{option} {p} cannot be created: {err}") from err
+
+
+def check_report_path(path: str | Path, option: str = "--report") -> None:
+    """BagError unless ``path`` can take the report figure (an existing file is replaced)."""
+    check_output_path(path, option, overwrite=True)
+    suffix = Path(path).suffix.lower().lstrip(".")
+    if suffix:
+        import matplotlib
+
+        matplotlib.use("Agg")
+        from matplotlib.backend_bases import FigureCanvasBase
+
+        formats = FigureCanvasBase.get_supported_filetypes()
+        if suffix not in formats:
+            raise BagError(f"{option} {path}: unknown figure format .{suffix} (use .png; others: "
+                           f"{', '.join(sorted(formats))})")
 
 
 def _kept(out: OutputBag | None) -> str:
@@ -394,19 +512,28 @@ def _kept(out: OutputBag | None) -> str:
 
 
 def report_and_print(rec: Record, settings: Any, ns: argparse.Namespace, source: StateSource,  # noqa: ANN401
-                     out: OutputBag | None) -> None:
-    """Summary (text or JSON) and the optional PNG report."""
+                     out: OutputBag | None) -> int:
+    """The optional PNG report, then the summary (text or JSON) in any case; the exit code (2: no report)."""
     summary = summarize(rec, "offline" if ns.offline else "live", str(ns.input), source.topic.name)
     summary["storage"] = source.info.storage
     if out is not None:
         summary["output"] = {"path": str(out.path), "counts": dict(out.counts)}
+    error = ""
     if ns.report:
-        replay_report(rec, settings.guidance, ns.report, f"replay of {Path(ns.input).name} ({summary['mode']})")
-        summary["report"] = ns.report
+        try:
+            replay_report(rec, settings.guidance, ns.report, f"replay of {Path(ns.input).name} ({summary['mode']})")
+            summary["report"] = ns.report
+        except Exception as err:  # noqa: BLE001 -- whatever failed, the summary of the whole replay is printed
+            error = f"cannot write the report {ns.report}: {type(err).__name__}: {err}"
     if ns.json:
         print(json.dumps(summary, indent=2))
     else:
         print_summary(summary)
+    if error:
+        sys.stdout.flush()
+        print(f"homotopy_guidance_replay: error: {error}", file=sys.stderr)
+        return 2
+    return 0
 
 
 class LiveError(Exception):
@@ -599,13 +726,14 @@ def _stamp_ns(p: Plan) -> int:
 class LockStep:
     """The live protocol of the module docstring, step by step, against a mirror Guidance."""
 
-    def __init__(self, link: LiveLink, settings: Any, proc: Any, timeout: float) -> None:
+    def __init__(self, link: LiveLink, settings: Any, proc: Any, timeout: float,  # noqa: ANN401
+                 note: Callable[[str], None] | None = None) -> None:
         from homotopy_guidance import conversions
 
         self.link, self.proc, self.timeout = link, proc, timeout
         self.expected: list[Any] = []
         """The mirror's approach_path messages: what the node must publish."""
-        guidance = new_guidance(settings)
+        guidance = new_guidance(settings, note)
 
         def expect(p: Plan, now: float) -> None:
             self.expected.append(conversions.approach_path(p, guidance.plan_in_force))
@@ -712,7 +840,7 @@ def run_live(source: Any, settings: Any, ns: argparse.Namespace, out: OutputBag 
     rec = rec if rec is not None else Record()
     link = LiveLink(context, source.topic.msgtype, out, rec, namespace)
     try:
-        lock = LockStep(link, settings, proc, ns.timeout)
+        lock = LockStep(link, settings, proc, ns.timeout, getattr(progress, "note", None))
         _drive(lock, source, rec, ns.rate, progress)
         link.spin_until(lambda: False, 0.2)  # the last commands and diagnostics
         lock.verify()

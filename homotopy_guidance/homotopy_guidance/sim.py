@@ -1,7 +1,7 @@
 """Closed-loop simulation: a point-mass aircraft flying the guidance node's bank commands over DDS.
 
 ``homotopy_guidance_sim [--scenario NAME | --x X --y Y --heading H --airspeed V --altitude Z]
-[--json] [--report FILE.png] [--record BAG] [--speed K] [--no-spawn]``
+[--json] [--report FILE.png] [--record BAG] [--speed K] [--no-spawn] [--quiet]``
 
 Model (seed Eq. 1-6, point mass, in the ENU frame of the runway parameters): constant airspeed
 ``V`` (dV/dt = 0, thrust balancing drag, or the engine-out glide), constant flight-path angle
@@ -20,9 +20,11 @@ Time: the simulator owns the clock. It publishes ``/clock`` every step and runs 
 with ``use_sim_time:=true``, pacing the steps at ``--speed`` x real time (so a 100 s approach at
 speed 10 takes about 10 s). At every tick of the node's command rate the sim waits (up to
 ``COMMAND_WAIT`` real seconds) for the node's ``bank_command`` of that tick, so a loaded machine
-slows the sim down instead of starving the aircraft of commands. Before the first step it holds
-the clock at ``T0``, publishing the initial state, until the node has published its first plan
-(the start-up of the node, numba compilation included, is not part of the flight). After that
+slows the sim down instead of starving the aircraft of commands; a command that does not come
+within that wait is counted (``missed_commands`` of the result) and the last one is held. Before
+the first step it holds the clock at ``T0``, publishing the initial state, until the node has
+published its first plan (the start-up of the node, numba compilation included, is not part of
+the flight). After that
 the planning runs free: a plan arrives when the node has computed it, ``speed`` times later in
 sim time than in a real flight, a conservative handicap for the loop.
 
@@ -30,6 +32,14 @@ The flight ends when the aircraft crosses the runway threshold line (runway-fram
 >= 0; the values there are interpolated between the two steps) or after a time limit. The result:
 lateral error (runway-frame y) and heading error at the threshold, maximum |bank| (flown and
 commanded), replans, plan statuses and solve times.
+
+Exit codes: 0 the bar is met, 1 it is not, 2 errors: a bad scenario or command line (wrong
+parameter types or ranges, as the replay's ``--params``), a ``--record`` that exists already or
+an output path that cannot be created (checked before the flight), no ``homotopy_guidance_node``
+on PATH, a node that fails, or a report/record that cannot be written after the flight (the
+result is printed first). Progress goes to stderr (unless ``--quiet``): a line while the node
+starts (it compiles/loads the solver) and the simulated time at most every ``PROGRESS_PERIOD``
+real seconds.
 """
 
 from __future__ import annotations
@@ -42,6 +52,7 @@ import statistics
 import sys
 import tempfile
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -59,8 +70,11 @@ STATE_RATE = 10.0
 """aircraft_state publication rate (Hz of sim time)."""
 COMMAND_WAIT = 0.5
 """Real seconds the sim waits at each command tick for the node's bank_command of that tick."""
+PROGRESS_PERIOD = 5.0
+"""Real seconds between two progress lines of a flight on stderr."""
 SCENARIO_DIR = Path(__file__).parent / "scenarios"
 NODE_NAME = "homotopy_guidance"
+PROG = "homotopy_guidance_sim"
 
 
 # ------------------------------------------------------------------------------ the aircraft
@@ -166,10 +180,12 @@ def load_scenario(name: str) -> Scenario:
         data = yaml.safe_load(path.read_text())
         sc = data["scenario"]
         guidance = flatten(data.get("homotopy_guidance", {}).get("ros__parameters", {}))
-        return Scenario(name=path.stem, description=str(sc.get("description", "")).strip(),
-                        initial=dict(sc["initial"]), aircraft=dict(sc.get("aircraft", {})),
-                        guidance=guidance, expect=dict(sc.get("expect") or {}), path=path)
-    except (OSError, yaml.YAMLError, KeyError, TypeError, AttributeError) as err:
+        scenario = Scenario(name=path.stem, description=str(sc.get("description", "")).strip(),
+                            initial=dict(sc["initial"]), aircraft=dict(sc.get("aircraft", {})),
+                            guidance=guidance, expect=dict(sc.get("expect") or {}), path=path)
+        scenario.model(), scenario.start()  # numbers where numbers belong, before the flight
+        return scenario
+    except (OSError, yaml.YAMLError, KeyError, TypeError, ValueError, AttributeError) as err:
         raise SimError(f"{path}: not a scenario ({err!r})") from err
 
 
@@ -237,8 +253,33 @@ class Flight:
     plans: list[Any] = field(default_factory=list)
     """approach_path messages received (rclpy)."""
     commands: int = 0
+    missed_commands: int = 0
+    """Command ticks whose bank_command did not arrive within COMMAND_WAIT (the last command was held)."""
     crossing: dict[str, float] | None = None
     end_time: float = 0.0
+
+
+class SimProgress:
+    """Progress on stderr: notes, and the simulated time at most every ``period`` real seconds."""
+
+    def __init__(self, enabled: bool = True, period: float = PROGRESS_PERIOD) -> None:
+        self.enabled, self.period = enabled, period
+        self._last: float | None = None
+
+    def note(self, text: str) -> None:
+        """One line now."""
+        if self.enabled:
+            print(f"sim: {text}", file=sys.stderr, flush=True)
+
+    def __call__(self, elapsed: float, total: float) -> None:
+        """``elapsed`` of about ``total`` seconds simulated (the first call only starts the wall clock)."""
+        now = time.monotonic()
+        if self._last is None:
+            self._last = now
+            return
+        if self.enabled and now - self._last >= self.period:
+            self._last = now
+            print(f"sim: {elapsed:.1f} of ~{total:.0f} s simulated", file=sys.stderr, flush=True)
 
 
 class SimLink:
@@ -321,12 +362,21 @@ def wait_first_plan(link: SimLink, start: StateSample, proc: Any, timeout: float
         link.spin(0.1)
 
 
-def fly(link: SimLink, sc: Scenario, speed: float, proc: Any, timeout: float) -> Flight:  # noqa: ANN401
-    """Fly the scenario until the threshold (or the time limit); paced at ``speed`` x real time."""
+def fly(link: SimLink, sc: Scenario, speed: float, proc: Any, timeout: float,  # noqa: ANN401
+        progress: Callable[[float, float], None] | None = None) -> Flight:
+    """Fly the scenario until the threshold (or the time limit); paced at ``speed`` x real time.
+
+    ``progress(elapsed, total)`` is called every step: simulated seconds since T0, and the
+    expected flight time (from the latest command's remaining downrange, else the time limit).
+    """
     m, runway, frame = sc.model(), Runway.of(sc.guidance), str(sc.guidance.get("frame_id", "map"))
     s = sc.start()
     s.t = T0
     flight = Flight(sc.name)
+    note = getattr(progress, "note", None)
+    if note is not None:
+        note("waiting for the guidance node's first plan (it is compiling/loading the solver: up to ~20 s "
+             "on a cold numba cache) ...")
     wait_first_plan(link, sample_of(s, m, frame), proc, timeout)
     limit = T0 + 3.0 * float(sc.guidance.get("downrange.length", 6000.0)) / m.airspeed + 120.0
     per_state = round(1.0 / (STATE_RATE * DT))
@@ -341,9 +391,15 @@ def fly(link: SimLink, sc: Scenario, speed: float, proc: Any, timeout: float) ->
             link.publish(s.t, None)
         ahead = (s.t - T0) / speed - (time.monotonic() - real0) if speed > 0 else 0.0
         link.spin(max(ahead, 0.0))
-        if math.floor(s.t / period + 1e-9) > math.floor((s.t - DT) / period + 1e-9):
-            link.wait_command(math.floor(s.t / period + 1e-9) * period, COMMAND_WAIT)
+        if math.floor(s.t / period + 1e-9) > math.floor((s.t - DT) / period + 1e-9) and \
+                not link.wait_command(math.floor(s.t / period + 1e-9) * period, COMMAND_WAIT):
+            flight.missed_commands += 1
         cmd = link.command
+        if progress is not None:
+            remaining = float(getattr(cmd, "remaining_downrange", 0.0)) if cmd is not None else 0.0
+            ground_speed = m.airspeed * math.cos(m.gamma)
+            total = s.t - T0 + remaining / ground_speed if remaining > 0.0 else limit - T0
+            progress(s.t - T0, total)
         bank_cmd, rate_ff = (cmd.bank_angle, cmd.bank_rate) if cmd is not None else (0.0, 0.0)
         nxt = step(s, bank_cmd, rate_ff, m)
         flight.bank.append((nxt.t, nxt.bank, bank_cmd))
@@ -380,6 +436,7 @@ def result(flight: Flight, sc: Scenario) -> dict[str, Any]:
         "first_turn": TURN_NAMES.get(flight.plans[0].turn_direction, "?") if flight.plans else None,
         "solve_time_median_s": statistics.median(solve) if solve else None,
         "solve_time_max_s": max(solve) if solve else None, "bank_commands": flight.commands,
+        "missed_commands": flight.missed_commands,
     }
     out["meets_bar"] = bool(c is not None and abs(out["lateral_error_m"]) <= LATERAL_BAR
                             and abs(out["heading_error_deg"]) <= HEADING_BAR_DEG
@@ -417,6 +474,8 @@ def print_result(r: dict[str, Any]) -> None:
     statuses = ", ".join(f"{k} {v}" for k, v in sorted(r["plan_statuses"].items()))
     print(f"  replans         {r['replans']} ({statuses}); first turn {r['first_turn']}")
     print(f"  solve time      {solve}")
+    print(f"  bank commands   {r['bank_commands']} received, {r['missed_commands']} not in time "
+          f"(waited {COMMAND_WAIT:g} s real time for each; the last one was held)")
     print(f"  meets the bar   {'yes' if r['meets_bar'] else 'NO'}")
 
 
@@ -461,6 +520,7 @@ def parse_args(args: list[str] | None) -> argparse.Namespace:
     p.add_argument("--timeout", type=float, default=60.0, help="seconds to wait for the node's first plan")
     p.add_argument("--namespace", default="", help="the node's namespace; its /clock remapped into it "
                    "(default: none with --no-spawn, a unique one when spawning)")
+    p.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
     return p.parse_args(args)
 
 
@@ -474,8 +534,11 @@ def scenario_of(ns: argparse.Namespace) -> Scenario:
     return custom_scenario(*custom, base=load_scenario(ns.scenario or "downwind_right"))
 
 
-def run(sc: Scenario, ns: argparse.Namespace) -> Flight:
-    """Spawn the node (DDS-isolated, sim time) unless --no-spawn, then fly."""
+def run(sc: Scenario, ns: argparse.Namespace, progress: SimProgress | None = None) -> Flight:
+    """Spawn the node (DDS-isolated, sim time) unless --no-spawn, then fly.
+
+    LiveError (from :func:`~homotopy_guidance.replay.spawn_node`) if the node cannot be started.
+    """
     import rclpy
 
     from homotopy_guidance.replay import isolate_dds, node_params_file, spawn_node, stop_node, unique_namespace
@@ -490,7 +553,7 @@ def run(sc: Scenario, ns: argparse.Namespace) -> Flight:
     rclpy.init(context=context)
     link = SimLink(context, namespace)
     try:
-        return fly(link, sc, ns.speed, proc, ns.timeout)
+        return fly(link, sc, ns.speed, proc, ns.timeout, progress)
     except SimError as err:
         log = stop_node(proc) if proc is not None else ""
         proc = None
@@ -504,25 +567,50 @@ def run(sc: Scenario, ns: argparse.Namespace) -> Flight:
 
 def main(args: list[str] | None = None) -> int:
     """Console script ``homotopy_guidance_sim``: 0 when the bar is met, 1 when not, 2 on errors."""
+    from homotopy_guidance.replay import (
+        LiveError,
+        check_output_path,
+        check_report_path,
+        settings_from,
+        warn_unknown_params,
+    )
+
     ns = parse_args(args)
     try:
-        sc = scenario_of(ns)
-        flight = run(sc, ns)
+        # everything that can be checked is checked before the node starts and the flight is flown
         if ns.record:
-            record(flight, ns.record)
-    except (SimError, BagError) as err:
-        print(f"homotopy_guidance_sim: error: {err}", file=sys.stderr)
+            check_output_path(ns.record, "--record")
+        if ns.report:
+            check_report_path(ns.report)
+        sc = scenario_of(ns)
+        warn_unknown_params(sc.guidance, sc.path or sc.name, PROG)
+        settings_from(sc.guidance)  # the node's types and ranges
+        flight = run(sc, ns, SimProgress(enabled=not ns.quiet))
+    except (SimError, BagError, LiveError) as err:
+        print(f"{PROG}: error: {err}", file=sys.stderr)
         return 2
     r = result(flight, sc)
-    if ns.report:
-        report(flight, sc, ns.report)
-        r["report"] = ns.report
+    outputs: list[tuple[str, str, Callable[[], None]]] = []
     if ns.record:
-        r["record"] = ns.record
+        outputs.append(("record", ns.record, lambda: record(flight, ns.record)))
+    if ns.report:
+        outputs.append(("report", ns.report, lambda: report(flight, sc, ns.report)))
+    errors = []
+    for key, path, write in outputs:
+        try:
+            write()
+            r[key] = path
+        except Exception as err:  # noqa: BLE001 -- whatever failed, the result of the flight is printed
+            errors.append(f"cannot write the {key} {path}: {type(err).__name__}: {err}")
     if ns.json:
         print(json.dumps(r, indent=2))
     else:
         print_result(r)
+    if errors:
+        sys.stdout.flush()
+        for error in errors:
+            print(f"{PROG}: error: {error}", file=sys.stderr)
+        return 2
     return 0 if r["meets_bar"] else 1
 
 

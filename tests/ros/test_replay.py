@@ -85,7 +85,8 @@ def test_text_summary_and_progress(capsys):
     for word in ("messages read", "plans", "solve time", "median", "max |bank|"):
         assert word in stdout
     lines = stderr.splitlines()
-    assert len(lines) == 4 and lines[-1].startswith("replay: ") and lines[-1].endswith("messages (100%)")
+    assert len(lines) == 5 and lines[-1].startswith("replay: ") and lines[-1].endswith("messages (100%)")
+    assert lines[0].startswith("replay: compiling/loading the solver"), lines  # up to 20 s on a cold cache
     rc, _, stderr = offline(capsys, FIXTURES / "straight_in", "--params", params("straight_in"), "--quiet")
     assert rc == 0 and stderr == ""
 

@@ -101,6 +101,8 @@ def check_bar(r: dict, name: str) -> None:
     assert r["meets_bar"] is True
     assert r["replans"] >= 2 and r["plan_statuses"].get("OK", 0) >= 1
     assert 0.0 < r["solve_time_median_s"] <= r["solve_time_max_s"] < 2.0
+    # every command tick waited for its bank_command; a late one holds the last (counted, rare)
+    assert r["bank_commands"] > 100 and 0 <= r["missed_commands"] <= 0.05 * r["bank_commands"], r
     if sc.expect.get("turn"):
         assert r["first_turn"] == sc.expect["turn"], r
 
@@ -120,8 +122,11 @@ def test_custom_state_record_and_report(tmp_path, ros_env):
                    str(png), env=ros_env)
     assert proc.returncode == 0, proc.stdout + proc.stderr[-4000:]
     for words in ("reached the threshold", "lateral error", "heading error", "max |bank|", "replans",
-                  "solve time", "meets the bar   yes"):
+                  "solve time", "bank commands", "not in time", "meets the bar   yes"):
         assert words in proc.stdout
+    assert proc.stderr.startswith("sim: waiting for the guidance node's first plan"), proc.stderr
+    quiet = run_sim("--scenario", "tight", "--speed", SPEED, "--quiet", env=ros_env)
+    assert quiet.returncode == 0 and quiet.stderr == "", quiet.stderr
     states = bags.read_states(bag)
     assert len(states) > 300 and states[0][1].x == -5500.0 and states[0][1].z == 470.0
     times = np.array([t for t, _ in states]) * 1e-9
