@@ -24,7 +24,6 @@ import argparse
 import bisect
 import json
 import math
-import os
 import subprocess
 import sys
 import time
@@ -32,7 +31,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
-from homotopy_guidance.processes import stop_process_group
+from homotopy_guidance.processes import TOOL_DOMAINS, isolate_dds, stop_process_group
 
 STATE_RATE = 50.0
 AIRSPEED = 60.0
@@ -59,15 +58,6 @@ class Measurement:
     command_recv_periods: list[float] = field(default_factory=list)
     statuses: dict[int, int] = field(default_factory=dict)
     unmatched: int = 0
-
-
-def isolate_dds() -> dict[str, str]:
-    """A DDS domain of our own, localhost only (set before rclpy starts; the child inherits it)."""
-    os.environ["ROS_DOMAIN_ID"] = str(102 + os.getpid() % 100)  # 102..201: apart from the tests' 1..101
-    os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
-    os.environ.pop("ROS_STATIC_PEERS", None)
-    os.environ.pop("ROS_LOCALHOST_ONLY", None)
-    return {k: os.environ[k] for k in ("ROS_DOMAIN_ID", "ROS_AUTOMATIC_DISCOVERY_RANGE")}
 
 
 class Aircraft:
@@ -238,7 +228,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--json", type=Path, default=None)
     parser.add_argument("--log-dir", type=Path, default=Path("build/bench"))
     args = parser.parse_args(argv)
-    dds = isolate_dds()
+    dds = isolate_dds(TOOL_DOMAINS)
     args.log_dir.mkdir(parents=True, exist_ok=True)
     out = {"dds": dds, "state_rate_hz": STATE_RATE, "seconds": args.seconds, "runs": []}
     for i, (config, extra) in enumerate(CONFIGS.items()):

@@ -39,6 +39,7 @@ from pathlib import Path
 
 import numpy as np
 import yaml
+from homotopy_guidance.processes import TOOL_DOMAINS, isolate_dds
 
 REPO = Path(__file__).resolve().parents[1]
 CONFIG = REPO / "homotopy_guidance" / "config" / "guidance.yaml"
@@ -378,11 +379,8 @@ def highest_sustained(results: list[RunResult]) -> float:
 
 
 def isolated_env() -> dict[str, str]:
-    """This environment in a DDS domain of its own (as tests/ros/conftest.py does)."""
-    os.environ["ROS_DOMAIN_ID"] = str(102 + os.getpid() % 100)
-    os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
-    os.environ.pop("ROS_STATIC_PEERS", None)
-    os.environ.pop("ROS_LOCALHOST_ONLY", None)
+    """This environment in a DDS domain of its own (homotopy_guidance.processes.isolate_dds)."""
+    isolate_dds(TOOL_DOMAINS)
     return dict(os.environ, PYTHONUNBUFFERED="1")
 
 

@@ -10,25 +10,18 @@ from __future__ import annotations
 
 import argparse
 import math
-import os
 import shutil
 import subprocess
 import sys
 import time
 from pathlib import Path
 
-from homotopy_guidance.processes import stop_process_group
+from homotopy_guidance.processes import TOOL_DOMAINS, isolate_dds, stop_process_group
 
 RUNWAY_LENGTH = 2500.0  # m, drawn only
 SCENARIO = {"x": 0.0, "y": 4000.0, "altitude": 800.0, "heading": math.pi, "airspeed": 65.0}
 NODE_PARAMS = {"downrange.mode": "glide", "glide_ratio": "12.0", "runway.x": "0.0", "runway.y": "0.0",
                "runway.course": "0.0", "runway.elevation": "0.0", "frame_id": "map"}
-
-
-def isolate() -> None:
-    """Talk on localhost only, in a domain of our own unless the caller chose one (before rclpy.init)."""
-    os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
-    os.environ.setdefault("ROS_DOMAIN_ID", str(1 + os.getpid() % 101))
 
 
 def start_node(log: Path) -> subprocess.Popen:
@@ -135,7 +128,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--timeout", type=float, default=60.0, help="seconds to wait for the plan")
     args = parser.parse_args(argv)
     args.out.mkdir(parents=True, exist_ok=True)
-    isolate()
+    isolate_dds(TOOL_DOMAINS, keep_domain=True)  # a domain of our own unless the caller chose one
     proc = start_node(args.out / "node.log")
     try:
         plan, commands = fly(proc, args.timeout)

@@ -88,6 +88,7 @@ from homotopy_guidance.planner import (
     StateSample,
     Status,
 )
+from homotopy_guidance.processes import TOOL_DOMAINS, isolate_dds
 
 NS = 1_000_000_000
 SETTLE = 0.03
@@ -557,22 +558,6 @@ def plans_equal(a: Iterable[Any], b: Iterable[Any], tol: float = 1e-9) -> str:
 
 
 # ------------------------------------------------------------------------------ live
-def isolate_dds(env: dict[str, str] | None = None) -> dict[str, str]:
-    """A private DDS domain (from the pid, 102..201) on localhost, for a run that spawns its node.
-
-    Applied to ``os.environ`` (before rclpy starts) and returned for the child process, so the
-    replay's or simulator's ``/clock`` never reaches other ROS processes of the machine.
-    """
-    import os
-
-    target = os.environ if env is None else env
-    target["ROS_DOMAIN_ID"] = str(102 + os.getpid() % 100)
-    target["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
-    target.pop("ROS_STATIC_PEERS", None)
-    target.pop("ROS_LOCALHOST_ONLY", None)
-    return dict(target)
-
-
 def unique_namespace(prefix: str) -> str:
     """A ROS namespace no other process uses (the second layer of isolation, after the domain)."""
     import uuid
@@ -830,7 +815,7 @@ def run_live(source: Any, settings: Any, ns: argparse.Namespace, out: OutputBag 
 
     proc, namespace = None, ns.namespace
     if not ns.no_spawn:
-        isolate_dds()
+        isolate_dds(TOOL_DOMAINS)
         namespace = namespace or unique_namespace("hg_replay")
         values = params_from_file(ns.params)
         params = node_params_file(values, Path(tempfile.mkdtemp()) / "params.yaml") if values else None

@@ -541,11 +541,12 @@ def run(sc: Scenario, ns: argparse.Namespace, progress: SimProgress | None = Non
     """
     import rclpy
 
-    from homotopy_guidance.replay import isolate_dds, node_params_file, spawn_node, stop_node, unique_namespace
+    from homotopy_guidance.processes import TOOL_DOMAINS, isolate_dds
+    from homotopy_guidance.replay import node_params_file, spawn_node, stop_node, unique_namespace
 
     proc, namespace = None, ns.namespace
     if not ns.no_spawn:
-        isolate_dds()
+        isolate_dds(TOOL_DOMAINS)
         namespace = namespace or unique_namespace("hg_sim")
         params = node_params_file(sc.guidance, Path(tempfile.mkdtemp()) / "params.yaml")
         proc = spawn_node(str(params), namespace)

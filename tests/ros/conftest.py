@@ -19,9 +19,10 @@ import uuid
 import pytest
 
 sys.path.insert(0, os.path.dirname(__file__))  # ros_helpers, whatever pytest's import mode
-from ros_helpers import RosProcess, RosTestNode, isolate_dds
+from homotopy_guidance.processes import TEST_DOMAINS, isolate_dds
+from ros_helpers import RosProcess, RosTestNode
 
-DDS_ISOLATION = isolate_dds(os.environ)
+DDS_ISOLATION = isolate_dds(TEST_DOMAINS)
 
 
 def pytest_report_header(config):

@@ -19,20 +19,6 @@ from homotopy_guidance.processes import stop_process_group
 DEFAULT_TIMEOUT = 20.0  # s; DDS discovery on localhost takes well under a second
 
 
-def isolate_dds(environ: os._Environ | dict = os.environ) -> dict[str, str]:
-    """Give this test run its own DDS domain, discovered on localhost only.
-
-    ROS_DOMAIN_ID is taken from the pid, in 1..101 (0, the default every stray ROS
-    process uses, is avoided), so two test runs on one machine do not see each other.
-    Must run before rclpy creates its first context; children inherit ``environ``.
-    """
-    environ["ROS_DOMAIN_ID"] = str(1 + os.getpid() % 101)
-    environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
-    environ.pop("ROS_STATIC_PEERS", None)
-    environ.pop("ROS_LOCALHOST_ONLY", None)  # deprecated in Jazzy; conflicts with the above
-    return {k: environ[k] for k in ("ROS_DOMAIN_ID", "ROS_AUTOMATIC_DISCOVERY_RANGE")}
-
-
 def resolve_command(command: str | os.PathLike, env: Mapping[str, str]) -> list[str]:
     """argv for a console script found on env's PATH, or for a Python file (run with
     this interpreter)."""
