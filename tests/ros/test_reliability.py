@@ -43,6 +43,7 @@ from ros_helpers import RosProcess, RosTestNode
 REPO = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(REPO / "bench"))
 import soak  # noqa: E402 -- bench/soak.py: the long soak; its Driver runs the short one here
+from homotopy_guidance.conversions import odometry_to_sample  # noqa: E402
 from homotopy_guidance.planner import GuidanceConfig, Planner, StateSample, Status  # noqa: E402
 
 P = soak.PARAMS
@@ -280,7 +281,8 @@ class Fuzzer:
             self._fields(msg, odom, t)
 
     def _airspeed(self, msg, odom, t) -> None:
-        """Zero, negative or denormal airspeed (odom: zero or denormal twist, whose norm is 0)."""
+        """Zero, negative or denormal airspeed (odom: a zero twist, or a denormal one whose horizontal
+        part in ENU rounds to 0 or stays denormal: rejected, or planned and failing)."""
         if odom:
             v = msg.twist.twist.linear
             v.x, v.y, v.z = (0.0, 0.0, 0.0) if self.rng.integers(2) else (5e-324, -5e-324, 0.0)
@@ -340,9 +342,9 @@ def values_of(msg) -> tuple[str, tuple]:
         norm = math.sqrt(sum(v * v for v in quat))
         if not (norm > 1e-9 and math.isfinite(norm)):
             return "orientation quaternion", ()
-        v, p = msg.twist.twist.linear, msg.pose.pose.position
-        speed = math.sqrt(v.x * v.x + v.y * v.y + v.z * v.z)
-        heading = bank = 0.0  # from a finite unit quaternion: finite
+        # ground track and horizontal speed of the twist rotated into ENU (tests/ros/test_conversions.py)
+        s, p = odometry_to_sample(msg), msg.pose.pose.position
+        speed, heading, bank = s.airspeed, s.heading, s.bank
     else:
         p, speed, heading, bank = msg.position, msg.airspeed, msg.heading, msg.bank_angle
     return "", (seconds(msg.header.stamp), msg.header.frame_id, p.x, p.y, p.z, heading, speed, bank)
