@@ -16,6 +16,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from homotopy_guidance.planner import state_reason
+from homotopy_guidance.processes import stop_process_group
 
 from homotopy_guidance import bags, replay
 
@@ -117,13 +118,11 @@ def live_runs(ros_env, tmp_path_factory):
         log = open(root / f"{name}.log", "w+")  # noqa: SIM115 -- closed below
         proc = subprocess.Popen([exe, str(FIXTURES / name), "--params", params(name), "--rate", "0", "--json",
                                  "--quiet", "--out", str(out)], env=ros_env, stdout=subprocess.PIPE, stderr=log,
-                                text=True)
+                                text=True, start_new_session=True)
         runs[name] = (proc, out, log)
     yield runs
     for proc, _, log in runs.values():
-        if proc.poll() is None:
-            proc.kill()
-        proc.wait()
+        stop_process_group(proc, timeout=10.0)  # SIGINT first: a replay still running stops its node
         log.close()
 
 
