@@ -50,6 +50,7 @@ offline, the same three topics are written with the node's own conversions.
 Errors: missing/unknown/truncated bags, undecodable messages, bad parameters (a value of another
 type than the node declares, or out of the node's range) and output paths that cannot be written
 (``--out`` exists or ``--report`` cannot be created there: checked before the replay starts)
+and, for a live replay that spawns its node, no ``homotopy_guidance_node`` on PATH
 print one line and exit with code 2; the output bag is closed properly in every case, keeping
 what was written. Unknown parameter names in ``--params`` are named in a warning on stderr (the
 node ignores them too). If the report figure cannot be written after the replay, the summary is
@@ -63,6 +64,7 @@ import difflib
 import json
 import math
 import os
+import shutil
 import statistics
 import sys
 import time
@@ -127,6 +129,8 @@ def params_from_file(path: str | Path | None) -> dict[str, Any]:
     return values
 
 
+NODE_EXECUTABLE = "homotopy_guidance_node"
+"""The console script a live replay (or the sim) spawns."""
 ROS_PARAMS = ("use_sim_time",)
 """Parameters every ROS node has: known, but set by the tools themselves (the node runs on sim time)."""
 
@@ -432,6 +436,8 @@ def main(args: list[str] | None = None) -> int:
             check_output_path(ns.out, "--out")
         if ns.report:
             check_report_path(ns.report)
+        if not (ns.offline or ns.no_spawn) and shutil.which(NODE_EXECUTABLE) is None:
+            raise BagError(f"{NODE_EXECUTABLE} is not on PATH (make setup; source ros2_ws/activate)")
         values = params_from_file(ns.params)
         warn_unknown_params(values, ns.params, "homotopy_guidance_replay")
         settings = settings_from(values)
@@ -584,14 +590,12 @@ def absolute(namespace: str, topic: str) -> str:
 
 def spawn_node(params_file: str | None, namespace: str = "", log_path: Path | None = None) -> Any:  # noqa: ANN401
     """Start ``homotopy_guidance_node`` with ``use_sim_time:=true`` (output to ``log_path`` or a temp file)."""
-    import os
-    import shutil
     import subprocess
     import tempfile
 
-    exe = shutil.which("homotopy_guidance_node")
+    exe = shutil.which(NODE_EXECUTABLE)
     if exe is None:
-        raise LiveError("homotopy_guidance_node is not on PATH (make setup; source ros2_ws/activate)")
+        raise LiveError(f"{NODE_EXECUTABLE} is not on PATH (make setup; source ros2_ws/activate)")
     argv = [exe, "--ros-args", "-p", "use_sim_time:=true", *node_remaps(namespace)]
     if params_file:
         argv += ["--params-file", str(params_file)]

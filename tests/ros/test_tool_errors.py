@@ -183,12 +183,26 @@ def test_sim_result_is_printed_when_the_report_and_record_fail_late(tmp_path, ro
 
 
 # ------------------------------------------------------------------------------ the node executable
+def path_without_the_node(env: dict) -> str:
+    return os.pathsep.join(d for d in env["PATH"].split(os.pathsep)
+                           if d and not (Path(d) / "homotopy_guidance_node").exists())
+
+
+def test_live_replay_without_the_node_on_path(ros_env, tmp_path):
+    """Before, exit 1 (meant for a node that failed or diverged) after the work had begun."""
+    proc = subprocess.run([tool("homotopy_guidance_replay", ros_env), str(BAG), "--out", str(tmp_path / "out")],
+                          env={**ros_env, "PATH": path_without_the_node(ros_env)}, capture_output=True, text=True,
+                          timeout=60, check=False)
+    check_usage_error(proc.returncode, proc.stderr, "homotopy_guidance_replay", "homotopy_guidance_node",
+                      "not on PATH")
+    assert proc.stdout == "" and not (tmp_path / "out").exists()
+
+
 def test_sim_without_the_node_on_path(ros_env, tmp_path):
     exe = tool("homotopy_guidance_sim", ros_env)
-    path = os.pathsep.join(d for d in ros_env["PATH"].split(os.pathsep)
-                           if d and not (Path(d) / "homotopy_guidance_node").exists())
     proc = subprocess.run([exe, "--scenario", "tight", "--record", str(tmp_path / "flight")],
-                          env={**ros_env, "PATH": path}, capture_output=True, text=True, timeout=60, check=False)
+                          env={**ros_env, "PATH": path_without_the_node(ros_env)}, capture_output=True, text=True,
+                          timeout=60, check=False)
     check_usage_error(proc.returncode, proc.stderr, "homotopy_guidance_sim", "homotopy_guidance_node",
                       "not on PATH")
     assert proc.stdout == "" and not (tmp_path / "flight").exists()
