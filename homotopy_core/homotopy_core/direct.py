@@ -459,6 +459,26 @@ def _failure(status: SolveStatus, message: str, eta: np.ndarray, alpha: float, c
     )
 
 
+def _end_of_path(eta1: np.ndarray, path: _Step2Path) -> tuple[float, np.ndarray, SolveStatus, str]:
+    """(alpha, eta, status, message) where STEP-2 ended: the extrapolated fold, or why there is none."""
+    fold = _predicted_fold(path.monitor) if len(path.monitor) > 1 else math.inf
+    if fold <= 1.0:
+        eta = _extrapolate_eta(tuple(path.alphas[-2:]), tuple(path.etas[-2:]), fold)
+        message = f"fold of A A^T at alpha={fold:.6f}"
+        gap = fold - path.alphas[-1]
+        if gap <= FOLD_GAP_TOL:
+            return fold, eta, SolveStatus.SUCCESS, message
+        message += (
+            f", but STEP-2 ended {gap:.1e} before it (> {FOLD_GAP_TOL:.0e}): more approach_steps or a smaller dalpha"
+        )
+        return fold, eta, SolveStatus.NOT_CONVERGED, message
+    if len(path.monitor) < 2:
+        return 0.0, eta1, SolveStatus.NOT_CONVERGED, "STEP-2 could not take a step: dalpha too large for this fold?"
+    alpha = path.alphas[-1]
+    message = f"no singularity of A A^T up to alpha={alpha:.6f}: j1_step2 is not beyond the optimum"
+    return alpha, path.etas[-1], SolveStatus.NOT_CONVERGED, message
+
+
 def _finish(
     problem: DirectProblem,
     eta1: np.ndarray,
@@ -468,24 +488,7 @@ def _finish(
     counter: _Counter,
 ) -> DirectResult:
     """Extrapolate the STEP-2 path to its fold, project on phi_D = 0, report."""
-    fold = _predicted_fold(path.monitor) if len(path.monitor) > 1 else math.inf
-    if fold <= 1.0:
-        alpha = fold
-        eta = _extrapolate_eta(tuple(path.alphas[-2:]), tuple(path.etas[-2:]), fold)
-        status, message = SolveStatus.SUCCESS, f"fold of A A^T at alpha={fold:.6f}"
-        if not fold - path.alphas[-1] <= FOLD_GAP_TOL:
-            status = SolveStatus.NOT_CONVERGED
-            message += (
-                f", but STEP-2 ended {fold - path.alphas[-1]:.1e} before it (more than {FOLD_GAP_TOL:.0e}): "
-                "more approach_steps or a smaller dalpha"
-            )
-    elif len(path.monitor) < 2:
-        alpha, eta = 0.0, eta1
-        status, message = SolveStatus.NOT_CONVERGED, "STEP-2 could not take a step: dalpha too large for this fold?"
-    else:
-        alpha, eta = path.alphas[-1], path.etas[-1]
-        status = SolveStatus.NOT_CONVERGED
-        message = f"no singularity of A A^T up to alpha={alpha:.6f}: j1_step2 is not beyond the optimum"
+    alpha, eta, status, message = _end_of_path(eta1, path)
     try:
         eta = _gauss_newton(problem, eta, None, options.corrector_steps, counter)
     except SingularSystemError as exc:
