@@ -9,18 +9,16 @@ from __future__ import annotations
 import argparse
 import json
 import math
-import os
 import re
 import sys
 import time
 from collections.abc import Sequence
 
 import numpy as np
-from matplotlib.backend_bases import FigureCanvasBase
 
 from . import warm_up
 from .approach import solve_approach, turn_branches
-from .figures import TURN_NAMES, plot_approach, plot_launch, write_all
+from .figures import TURN_NAMES, figure_format_error, plot_approach, plot_launch, write_all
 from .launch import linear_tangent_optimum, solve_launch
 from .problem import MIN_NODES
 from .result import ApproachResult
@@ -86,12 +84,9 @@ def _approach_nodes(text: str) -> int:
 
 def _plot_file(text: str) -> str:
     """A plot file name whose extension matplotlib can write (none: PNG, ``.png`` appended)."""
-    supported = FigureCanvasBase.get_supported_filetypes()
-    extension = os.path.splitext(text)[1][1:].lower()
-    if extension and extension not in supported:
-        raise argparse.ArgumentTypeError(
-            f"unsupported plot format {extension!r} in {text!r} (supported: {', '.join(sorted(supported))})"
-        )
+    reason = figure_format_error(text)
+    if reason:
+        raise argparse.ArgumentTypeError(reason)
     return text
 
 

@@ -44,6 +44,17 @@ TURN_NAMES = {1: "left", -1: "right", 0: "no"}
 """Names of :attr:`ApproachResult.turn_direction`."""
 
 
+def figure_format_error(path: str | Path) -> str:
+    """Why matplotlib cannot write a figure to ``path`` by its extension ('' if it can; none: PNG)."""
+    from matplotlib.backend_bases import FigureCanvasBase
+
+    supported = FigureCanvasBase.get_supported_filetypes()
+    extension = Path(path).suffix.lower().lstrip(".")
+    if extension and extension not in supported:
+        return f"unsupported figure format {extension!r} in {str(path)!r} (supported: {', '.join(sorted(supported))})"
+    return ""
+
+
 def _axes_path(ax: Axes, title: str) -> None:
     """Equal-aspect axes of a horizontal path, with labels and grid."""
     ax.set_aspect("equal", adjustable="datalim")

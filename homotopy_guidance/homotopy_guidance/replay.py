@@ -496,18 +496,12 @@ def check_output_path(path: str | Path, option: str, overwrite: bool = False) ->
 
 def check_report_path(path: str | Path, option: str = "--report") -> None:
     """BagError unless ``path`` can take the report figure (an existing file is replaced)."""
+    from homotopy_core.figures import figure_format_error
+
     check_output_path(path, option, overwrite=True)
-    suffix = Path(path).suffix.lower().lstrip(".")
-    if suffix:
-        import matplotlib
-
-        matplotlib.use("Agg")
-        from matplotlib.backend_bases import FigureCanvasBase
-
-        formats = FigureCanvasBase.get_supported_filetypes()
-        if suffix not in formats:
-            raise BagError(f"{option} {path}: unknown figure format .{suffix} (use .png; others: "
-                           f"{', '.join(sorted(formats))})")
+    reason = figure_format_error(path)
+    if reason:
+        raise BagError(f"{option}: {reason}")
 
 
 def _kept(out: OutputBag | None) -> str:

@@ -10,12 +10,12 @@ this process.
 
 import json
 import os
-import shutil
 import subprocess
 from pathlib import Path
 
 import pytest
 import yaml
+from ros_helpers import resolve_command
 
 from homotopy_guidance import replay, sim
 
@@ -49,12 +49,6 @@ def replay_offline(capsys, *args: str) -> tuple[int, str, str]:
     rc = replay.main([str(BAG), "--offline", *args])
     out = capsys.readouterr()
     return rc, out.out, out.err
-
-
-def tool(name: str, env: dict) -> str:
-    exe = shutil.which(name, path=env.get("PATH"))
-    assert exe, f"{name} not on PATH (make setup; source ros2_ws/activate)"
-    return exe
 
 
 def check_usage_error(rc: int, stderr: str, prog: str, *words: str) -> None:
@@ -160,7 +154,7 @@ def run_until_work_starts_then_block(cmd: list[str], env: dict, work: str, block
 def test_replay_summary_is_printed_when_the_figure_fails_late(tmp_path, ros_env):
     blocked = tmp_path / "figures"
     png = blocked / "r.png"
-    cmd = [tool("homotopy_guidance_replay", ros_env), str(BAG), "--offline", "--json", "--report", str(png)]
+    cmd = [*resolve_command("homotopy_guidance_replay", ros_env), str(BAG), "--offline", "--json", "--report", str(png)]
     rc, stdout, stderr = run_until_work_starts_then_block(cmd, ros_env, REPLAY_WORK, blocked)
     assert rc == 2, stderr
     summary = json.loads(stdout)
@@ -171,7 +165,7 @@ def test_replay_summary_is_printed_when_the_figure_fails_late(tmp_path, ros_env)
 def test_sim_result_is_printed_when_the_report_and_record_fail_late(tmp_path, ros_env):
     blocked = tmp_path / "outputs"
     png, bag = blocked / "r.png", blocked / "bag"
-    cmd = [tool("homotopy_guidance_sim", ros_env), "--scenario", "tight", "--speed", "8", "--json",
+    cmd = [*resolve_command("homotopy_guidance_sim", ros_env), "--scenario", "tight", "--speed", "8", "--json",
            "--report", str(png), "--record", str(bag)]
     rc, stdout, stderr = run_until_work_starts_then_block(cmd, ros_env, SIM_WORK, blocked)
     assert rc == 2, stderr
@@ -190,8 +184,8 @@ def path_without_the_node(env: dict) -> str:
 
 def test_live_replay_without_the_node_on_path(ros_env, tmp_path):
     """Before, exit 1 (meant for a node that failed or diverged) after the work had begun."""
-    proc = subprocess.run([tool("homotopy_guidance_replay", ros_env), str(BAG), "--out", str(tmp_path / "out")],
-                          env={**ros_env, "PATH": path_without_the_node(ros_env)}, capture_output=True, text=True,
+    argv = [*resolve_command("homotopy_guidance_replay", ros_env), str(BAG), "--out", str(tmp_path / "out")]
+    proc = subprocess.run(argv, env={**ros_env, "PATH": path_without_the_node(ros_env)}, capture_output=True, text=True,
                           timeout=60, check=False)
     check_usage_error(proc.returncode, proc.stderr, "homotopy_guidance_replay", "homotopy_guidance_node",
                       "not on PATH")
@@ -199,9 +193,9 @@ def test_live_replay_without_the_node_on_path(ros_env, tmp_path):
 
 
 def test_sim_without_the_node_on_path(ros_env, tmp_path):
-    exe = tool("homotopy_guidance_sim", ros_env)
-    proc = subprocess.run([exe, "--scenario", "tight", "--record", str(tmp_path / "flight")],
-                          env={**ros_env, "PATH": path_without_the_node(ros_env)}, capture_output=True, text=True,
+    argv = [*resolve_command("homotopy_guidance_sim", ros_env), "--scenario", "tight", "--record",
+            str(tmp_path / "flight")]
+    proc = subprocess.run(argv, env={**ros_env, "PATH": path_without_the_node(ros_env)}, capture_output=True, text=True,
                           timeout=60, check=False)
     check_usage_error(proc.returncode, proc.stderr, "homotopy_guidance_sim", "homotopy_guidance_node",
                       "not on PATH")
