@@ -60,10 +60,10 @@ from typing import Any
 import numpy as np
 import yaml
 
+from homotopy_core import STANDARD_GRAVITY as G
 from homotopy_guidance.bags import BagError
-from homotopy_guidance.planner import StateSample, wrap_angle
+from homotopy_guidance.planner import StateSample, Status, wrap_angle
 
-G = 9.80665
 DT = 0.02
 """Integration and /clock step (s of sim time)."""
 STATE_RATE = 10.0
@@ -454,7 +454,7 @@ def max_roll_rate(flight: Flight) -> float:
 
 LATERAL_BAR = 10.0
 HEADING_BAR_DEG = 2.0
-STATUS_NAMES = {0: "OK", 1: "NOT_CONVERGED", 2: "INFEASIBLE", 3: "INVALID_INPUT", 4: "STALE", 5: "NO_PLAN"}
+STATUS_NAMES = {s.value: s.name for s in Status}
 TURN_NAMES = {-1: "right", 0: "straight", 1: "left"}
 
 
