@@ -188,3 +188,18 @@ def run_cases(
         if progress and (i + 1) % 25 == 0:
             print(f"  ... {i + 1}/{len(cases)} cases", flush=True)
     return runs
+
+
+def by_solver(runs: list[Run], solver: str) -> list[Run]:
+    """The runs of one solver, in their order."""
+    return [r for r in runs if r.solver == solver]
+
+
+def find_run(runs: list[Run], case: str, solver: str) -> Run:
+    """The run of ``solver`` on the case named ``case``."""
+    return next(r for r in runs if r.case.name == case and r.solver == solver)
+
+
+def pooled(runs: list[Run]) -> Timing:
+    """The wall and CPU times of all ``runs`` as one Timing (no block starts, no baseline)."""
+    return Timing([t for r in runs for t in r.timing.samples], [t for r in runs for t in r.timing.cpu])

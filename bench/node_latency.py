@@ -31,6 +31,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
+
 from homotopy_guidance.processes import TOOL_DOMAINS, isolate_dds, stop_process_group
 
 STATE_RATE = 50.0
@@ -93,17 +94,15 @@ class Probe:
 
     def __init__(self, rclpy_mod: object, result: Measurement) -> None:
         from homotopy_guidance_msgs.msg import AircraftState, ApproachPath, BankCommand
-        from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
+
+        from homotopy_guidance.qos import qos_profile_latched, qos_profile_reliable, qos_profile_state
 
         self.result, self.aircraft = result, Aircraft()
         self.node = rclpy_mod.create_node("bench_node_latency")  # type: ignore[attr-defined]
         self._state_type = AircraftState
-        self._pub = self.node.create_publisher(AircraftState, "aircraft_state", qos_profile_sensor_data)
-        latched = QoSProfile(
-            depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL
-        )
-        self.node.create_subscription(ApproachPath, "approach_path", self._on_path, latched)
-        self.node.create_subscription(BankCommand, "bank_command", self._on_command, 10)
+        self._pub = self.node.create_publisher(AircraftState, "aircraft_state", qos_profile_state())
+        self.node.create_subscription(ApproachPath, "approach_path", self._on_path, qos_profile_latched())
+        self.node.create_subscription(BankCommand, "bank_command", self._on_command, qos_profile_reliable())
         self._sent_stamps: list[int] = []
         self._sent_times: list[float] = []
         self._last_cmd: tuple[int, float] | None = None

@@ -12,12 +12,12 @@ from dataclasses import dataclass
 import numba
 import numpy as np
 from cases import Case
+
+from homotopy_core import ApproachProblem, _kernels, _linear, linear_solve_count, solve_approach
 from homotopy_core.approach import straight_line_guess
 from homotopy_core.costate import estimate_costates
 from homotopy_core.discretisation import residual
 from homotopy_core.layout import PSI, split
-
-from homotopy_core import ApproachProblem, _kernels, _linear, linear_solve_count, solve_approach
 
 
 @dataclass

@@ -20,14 +20,16 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
-import numpy as np
 from cases import envelope_cases, seed_cases
 from harness import run_cases
 from machine import baseline_loop, load_text, machine_info, noise_profile
+from plot import plot
 from profiling import breakdown, cprofile_top, kernel_parts
-from report import NODE_MISSING, Report, node_section, to_json, write_outputs
+from report import Report
+from report_markdown import markdown, node_section
 from scaling import reference, run_scaling
 from solvers import Bvp, Homotopy, Ipopt
+from summary_json import write_json
 
 import homotopy_core
 
@@ -101,7 +103,10 @@ def warm_up_times() -> dict[str, float]:
 def node_latency(seconds: float) -> str:
     """Run bench/node_latency.py in a child process (rclpy stays out of this one); markdown or why not."""
     if shutil.which("homotopy_guidance_node") is None:
-        return NODE_MISSING
+        return (
+            "Not measured: `homotopy_guidance_node` is not on PATH (`source ros2_ws/activate` after `make setup` "
+            "puts it there), so there was no node to spawn. Nothing here is estimated."
+        )
     out = Path("build/bench/node_latency.json")
     out.parent.mkdir(parents=True, exist_ok=True)
     script = Path(__file__).with_name("node_latency.py")
@@ -168,15 +173,18 @@ def main(argv: list[str] | None = None) -> int:
     text = write_outputs(report, args.out)
     print(text)
     if args.json:  # always set (a default), kept for an explicit empty value
-        args.json.parent.mkdir(parents=True, exist_ok=True)
-        args.json.write_text(json.dumps(to_json(report), indent=1, default=_jsonable))
+        write_json(report, args.json)
     return 0
 
 
-def _jsonable(value: object) -> object:
-    if isinstance(value, np.generic):
-        return value.item()
-    raise TypeError(type(value))
+def write_outputs(report: Report, out: Path) -> str:
+    """Write the markdown report and its PNG next to it; return the markdown text."""
+    out.parent.mkdir(parents=True, exist_ok=True)
+    png = out.with_suffix(".png")
+    plot(report, png)
+    text = markdown(report, png.name)
+    out.write_text(text)
+    return text
 
 
 if __name__ == "__main__":

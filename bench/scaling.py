@@ -8,7 +8,7 @@ from dataclasses import dataclass
 import numpy as np
 from cases import Case
 from harness import Timing, time_calls
-from solvers import Bvp, Homotopy, Ipopt
+from solvers import Bvp, Homotopy, Ipopt, mesh_size
 
 from homotopy_core import solve_approach
 
@@ -47,8 +47,7 @@ def reference(case: Case, tol: float = 1e-10) -> Reference:
     if not answer.converged:
         raise RuntimeError(f"reference solve_bvp failed: {answer.detail}")
     fine = solve_approach(case.x0, case.y0, case.psi0, case.rf, nodes=1600)
-    mesh = int(answer.detail.rsplit("mesh ", 1)[1].rstrip(")"))
-    return Reference(answer.cost, mesh, tol, fine.cost)
+    return Reference(answer.cost, mesh_size(answer), tol, fine.cost)
 
 
 def run_scaling(case: Case, nodes_list: list[int], repeats_h: int, repeats_i: int) -> list[ScalingRow]:
@@ -64,3 +63,18 @@ def run_scaling(case: Case, nodes_list: list[int], repeats_h: int, repeats_i: in
         t_i, a_i = time_calls(lambda s=ipo: s.solve(case), repeats_i)
         rows.append(ScalingRow(n, t_h, a_h.cost, a_h.converged, t_i, a_i.cost, a_i.converged, a_i.iterations, build))
     return rows
+
+
+def slope(rows: list[ScalingRow], attr: str, cpu: bool = False) -> float:
+    """Least-squares slope of log(median time) against log(N) (wall clock, or CPU time)."""
+    n = np.log([r.nodes for r in rows])
+    t = np.log([getattr(r, attr).cpu_median if cpu else getattr(r, attr).median for r in rows])
+    return float(np.polyfit(n, t, 1)[0])
+
+
+def linear_fit(rows: list[ScalingRow], attr: str) -> tuple[float, float, float]:
+    """Least-squares ``t = a + b N`` on the CPU medians: (a [s], b [s per interval], max relative residual)."""
+    n = np.array([r.nodes for r in rows], dtype=float)
+    t = np.array([getattr(r, attr).cpu_median for r in rows])
+    b, a = np.polyfit(n, t, 1)
+    return float(a), float(b), float(np.max(np.abs(a + b * n - t) / t))

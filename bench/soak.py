@@ -38,45 +38,31 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
-import yaml
+
+from homotopy_guidance.config import settings_from
+from homotopy_guidance.params import BY_FIELD, load_params_file, write_params_file
 from homotopy_guidance.processes import TOOL_DOMAINS, isolate_dds
 
 REPO = Path(__file__).resolve().parents[1]
 CONFIG = REPO / "homotopy_guidance" / "config" / "guidance.yaml"
-PARAMS = yaml.safe_load(CONFIG.read_text())["homotopy_guidance"]["ros__parameters"]
-RUNWAY = PARAMS["runway"]
-COMMAND_RATE = float(PARAMS["command_rate"])
-MAX_BANK = float(PARAMS["limits"]["max_bank"])
-MAX_ROLL_RATE = float(PARAMS["limits"]["max_roll_rate"])
-GLIDE_RATIO = float(PARAMS["glide_ratio"])
-NODE_ARGS = ["--ros-args", "--params-file", str(CONFIG), "-p", "downrange.mode:=glide"]
+VALUES = {**load_params_file(CONFIG), BY_FIELD["downrange_mode"].name: "glide"}
 """The deployed parameters, with the downrange from the height (a state's own glide budget)."""
+SETTINGS = settings_from(VALUES)
+CFG = SETTINGS.guidance
+COMMAND_RATE = SETTINGS.command_rate
+MAX_BANK = CFG.max_bank
+MAX_ROLL_RATE = CFG.max_roll_rate
+GLIDE_RATIO = CFG.glide_ratio
 
 
-def flat_parameters(tree: dict = PARAMS, prefix: str = "") -> list[str]:
-    """The parameters file as ``-p name:=value`` arguments (a params file does not apply under
-    another namespace: its key is the node's name)."""
-    args = []
-    for key, value in tree.items():
-        if isinstance(value, dict):
-            args += flat_parameters(value, f"{prefix}{key}.")
-        else:
-            text = (
-                str(value).lower()
-                if isinstance(value, bool)
-                else repr(value)
-                if isinstance(value, float)
-                else str(value)
-            )
-            args += ["-p", f"{prefix}{key}:={text}"]
-    return args
+def node_params(directory: Path) -> Path:
+    """VALUES as a params file in ``directory`` (under ``/**``: it applies in any namespace)."""
+    return write_params_file(VALUES, Path(directory) / "soak_params.yaml")
 
 
-def node_args(namespace: str = "") -> list[str]:
-    """NODE_ARGS, or in ``namespace`` with the file's values as -p arguments."""
-    if not namespace:
-        return list(NODE_ARGS)
-    return ["--ros-args", "-r", f"__ns:={namespace}", *flat_parameters(), "-p", "downrange.mode:=glide"]
+def node_args(params_file: Path, namespace: str = "") -> list[str]:
+    """The node's arguments: the params file of :func:`node_params`, in ``namespace`` if given."""
+    return ["--ros-args", *(["-r", f"__ns:={namespace}"] if namespace else []), "--params-file", str(params_file)]
 
 
 AIRSPEED = 60.0
@@ -99,9 +85,8 @@ WARM_UP_FRACTION = 0.1
 
 def to_enu(xr: float, yr: float, psi_r: float) -> tuple[float, float, float]:
     """Runway frame (threshold at the origin, landing along +x) -> ENU (x, y, heading)."""
-    course = float(RUNWAY["course"])
-    c, n = math.cos(course), math.sin(course)
-    return float(RUNWAY["x"]) + c * xr - n * yr, float(RUNWAY["y"]) + n * xr + c * yr, psi_r + course
+    x, y = CFG.threshold.to_enu(xr, yr)
+    return float(x), float(y), float(CFG.threshold.heading_to_enu(psi_r))
 
 
 def set_stamp(msg, t: float) -> None:
@@ -117,7 +102,7 @@ def state_msg(t: float, scenario: tuple = LEFT_BASE, frame_id: str = "map"):
     x, y, heading = to_enu(*scenario[:3])
     msg = AircraftState(heading=heading, airspeed=AIRSPEED, bank_angle=0.0)
     msg.position.x, msg.position.y = x, y
-    msg.position.z = float(RUNWAY["elevation"]) + scenario[3] / GLIDE_RATIO
+    msg.position.z = CFG.runway_elevation + scenario[3] / GLIDE_RATIO
     msg.header.frame_id = frame_id
     set_stamp(msg, t)
     return msg
@@ -158,7 +143,7 @@ class Flight:
         s = (elapsed * AIRSPEED) % self.lap
         msg = AircraftState(heading=float(np.interp(s, self.s, self.heading)), airspeed=AIRSPEED, bank_angle=0.0)
         msg.position.x, msg.position.y = float(np.interp(s, self.s, self.x)), float(np.interp(s, self.s, self.y))
-        msg.position.z = float(RUNWAY["elevation"]) + (self.downrange - s) / GLIDE_RATIO
+        msg.position.z = CFG.runway_elevation + (self.downrange - s) / GLIDE_RATIO
         msg.header.frame_id = "map"
         set_stamp(msg, stamp)
         return msg
@@ -341,11 +326,11 @@ class Driver:
 def first_plan(node, executor, driver: Driver, timeout: float = 60.0):
     """Publish the LEFT_BASE state at 10 Hz until the node latches an OK approach_path; return it."""
     from homotopy_guidance_msgs.msg import ApproachPath
-    from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
-    latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+    from homotopy_guidance.qos import qos_profile_latched
+
     paths: list = []
-    node.create_subscription(ApproachPath, f"{driver.ns}/approach_path", paths.append, latched)
+    node.create_subscription(ApproachPath, f"{driver.ns}/approach_path", paths.append, qos_profile_latched())
     deadline, next_pub = time.monotonic() + timeout, 0.0
     while not (paths and paths[-1].status == ApproachPath.STATUS_OK and driver.rejections >= 0):
         if time.monotonic() > deadline:
@@ -395,7 +380,8 @@ def summary_lines(ramp_results: list[RunResult], soak: RunResult, command: str) 
         f"Measured {datetime.datetime.now(datetime.timezone.utc):%Y-%m-%d %H:%M} UTC on {platform.machine()}, "
         f"{os.cpu_count()} cores, Python {platform.python_version()}; node and publisher on the same machine.",
         "",
-        f"Command: `{command}` (`make soak`). Node: `homotopy_guidance_node {' '.join(NODE_ARGS[1:])}`.",
+        f"Command: `{command}` (`make soak`). Node: `homotopy_guidance_node --ros-args --params-file "
+        f"{CONFIG.relative_to(REPO)}` with `{BY_FIELD['downrange_mode'].name}: glide`.",
         "Method: see the docstring of `bench/soak.py` (tagged unknown-frame states measure delivery).",
         "",
         "## Ramp (highest sustained rate)",
@@ -460,8 +446,11 @@ def main(argv: list[str] | None = None) -> int:
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
 
-    log = open(REPO / "build" / "soak-node.log", "wb") if (REPO / "build").is_dir() else subprocess.DEVNULL  # noqa: SIM115
-    process = subprocess.Popen(["homotopy_guidance_node", *NODE_ARGS], env=env, stdout=log, stderr=subprocess.STDOUT)
+    build = REPO / "build"
+    build.mkdir(exist_ok=True)
+    log = open(build / "soak-node.log", "wb")  # noqa: SIM115 -- the node's output for the whole run
+    process = subprocess.Popen(["homotopy_guidance_node", *node_args(node_params(build))], env=env, stdout=log,
+                               stderr=subprocess.STDOUT)
     rclpy.init()
     node = rclpy.create_node(f"soak_{uuid.uuid4().hex[:8]}")
     executor = SingleThreadedExecutor()

@@ -15,7 +15,6 @@ also lam = 0; the homotopy estimates its costates from the line by seed Eq. 17).
 
 from __future__ import annotations
 
-import math
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -206,6 +205,11 @@ class Bvp:
         return bc
 
 
+def mesh_size(answer: Answer) -> int:
+    """Nodes of the final mesh of a :class:`Bvp` answer (from its ``detail``)."""
+    return int(answer.detail.rsplit("mesh ", 1)[1].rstrip(")"))
+
+
 def _bc_jac(_a: np.ndarray, _b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Boundary-condition Jacobians (constant)."""
     da = np.zeros((8, 8))
@@ -215,8 +219,5 @@ def _bc_jac(_a: np.ndarray, _b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return da, db
 
 
-def relative_gap(cost: float, best: float) -> float:
-    """(cost - best) / |best|; inf for a non-finite cost."""
-    if not math.isfinite(cost):
-        return math.inf
-    return (cost - best) / abs(best) if best else cost - best
+SOLVERS = (Homotopy.name, Ipopt.name, Bvp.name)
+"""The solvers' names, in the order of the report's tables and the plot."""
