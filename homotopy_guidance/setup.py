@@ -20,6 +20,9 @@ setup(
     ],
     package_data={PACKAGE: ["scenarios/*.yaml"]},
     install_requires=["setuptools"],
+    # Not needed by the node: the envelope tool's Dask cluster and the simulator's JSBSim model
+    # (ros2_ws/requirements.txt installs both into the workspace, pinned by the lock).
+    extras_require={"envelope": ["dask[distributed]"], "jsbsim": ["jsbsim"]},
     zip_safe=True,
     maintainer="Homotopy guidance team",
     maintainer_email="guidance-team@example.com",
