@@ -21,7 +21,7 @@ from .homotopy import HomotopyOptions
 from .launch import LaunchResult, linear_tangent_optimum, solve_launch
 from .problem import ApproachProblem
 from .result import ApproachResult, SolveStatus
-from .scaling import STANDARD_GRAVITY, Scaling, bank_angle, bank_rate, max_curvature
+from .scaling import STANDARD_GRAVITY, Scaling, bank_angle, bank_rate, curvature_from_bank, max_curvature
 
 __all__ = [
     "STANDARD_GRAVITY",
@@ -36,6 +36,7 @@ __all__ = [
     "TurnPair",
     "bank_angle",
     "bank_rate",
+    "curvature_from_bank",
     "guess_heading",
     "linear_solve_count",
     "linear_tangent_optimum",

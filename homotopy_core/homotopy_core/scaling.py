@@ -17,6 +17,7 @@ in level flight along the path).
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -60,6 +61,15 @@ class Scaling:
 def bank_angle(kappa_si: np.ndarray | float, airspeed: float, g: float = STANDARD_GRAVITY) -> np.ndarray | float:
     """REP-103 roll [rad] (right wing down positive) of a level coordinated turn."""
     return -np.arctan(kappa_si * airspeed**2 / g)
+
+
+def curvature_from_bank(bank: np.ndarray | float, airspeed: float, g: float = STANDARD_GRAVITY) -> np.ndarray | float:
+    """Curvature [1/m] of a level coordinated turn at a REP-103 roll [rad] (inverse of :func:`bank_angle`).
+
+    A scalar uses libm's tan (``math.tan``; numpy's differs in the last bit for ~1 % of angles).
+    """
+    tan = np.tan(bank) if np.ndim(bank) else math.tan(bank)
+    return -g * tan / airspeed**2
 
 
 def bank_rate(

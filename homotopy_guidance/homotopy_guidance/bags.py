@@ -421,13 +421,3 @@ def read_topic(path: str | Path, topic: str) -> list[tuple[int, Any]]:
         if not found:
             raise BagError(f"{path}: no topic {topic!r} (topics: {_listing(bag.info().topics)})")
         return list(bag.messages(found[0]))
-
-
-def state_message(s: StateSample) -> object:
-    """A rosbags AircraftState message of a sample (for recording simulated flights)."""
-    store = typestore()
-    types = store.types
-    sec, nanosec = divmod(round(s.stamp * 1_000_000_000), 1_000_000_000)  # as conversions.to_stamp
-    header = types["std_msgs/msg/Header"](types["builtin_interfaces/msg/Time"](sec, nanosec), s.frame_id)
-    point = types["geometry_msgs/msg/Point"](s.x, s.y, s.z)
-    return types[AIRCRAFT_STATE](header, point, s.heading, s.airspeed, s.bank)

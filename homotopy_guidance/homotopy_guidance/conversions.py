@@ -1,8 +1,10 @@
 """Conversions between ROS messages and the ROS-free planner types (the only place they meet).
 
-Frames and signs follow REP-103/105 and :mod:`homotopy_guidance.planner`: positions and
-headings in an ENU frame, yaw counter-clockwise from east, curvature > 0 for a left turn,
-bank angle = REP-103 roll (right wing down positive).
+Each conversion stands next to its inverse (as in py_trees_ros' ``conversions.py``). Frames and
+signs follow REP-103/105 and :mod:`homotopy_guidance.planner`: positions and headings in an
+ENU frame, yaw counter-clockwise from east, curvature > 0 for a left turn, bank angle =
+REP-103 roll (right wing down positive). The readers take rclpy messages or rosbags' message
+objects alike (same attribute names).
 """
 
 from __future__ import annotations
@@ -10,15 +12,19 @@ from __future__ import annotations
 import array
 import math
 
+import numpy as np
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PoseStamped, Quaternion, Vector3
 from homotopy_guidance_msgs.msg import AircraftState, ApproachPath, BankCommand
 from nav_msgs.msg import Odometry, Path
+from rosgraph_msgs.msg import Clock
 
 from .planner import Command, Plan, StateSample, Status
 
 NANOSECONDS = 1_000_000_000
+PATH_ARRAYS = ("arc_length", "x", "y", "heading", "curvature", "curvature_rate", "bank_angle")
+"""The per-sample arrays of ApproachPath (same names in :class:`~homotopy_guidance.planner.Plan`)."""
 
 # Diagnostic level for each guidance status (see the README's "safe behaviours").
 DIAGNOSTIC_LEVELS = {
@@ -37,9 +43,23 @@ def to_seconds(stamp: Time) -> float:
 
 
 def to_stamp(seconds: float) -> Time:
-    """Float seconds (finite, >= 0) -> builtin_interfaces/Time."""
-    ns = round(seconds * NANOSECONDS)
+    """Float seconds (finite, >= 0) -> builtin_interfaces/Time (inverse of to_seconds)."""
+    return ns_to_stamp(round(seconds * NANOSECONDS))
+
+
+def stamp_to_ns(stamp: Time) -> int:
+    """builtin_interfaces/Time -> integer nanoseconds."""
+    return stamp.sec * NANOSECONDS + stamp.nanosec
+
+
+def ns_to_stamp(ns: int) -> Time:
+    """Integer nanoseconds (>= 0) -> builtin_interfaces/Time (inverse of stamp_to_ns)."""
     return Time(sec=ns // NANOSECONDS, nanosec=ns % NANOSECONDS)
+
+
+def clock(ns: int) -> Clock:
+    """rosgraph_msgs/Clock at ``ns`` nanoseconds (the /clock a replay or a simulation publishes)."""
+    return Clock(clock=ns_to_stamp(ns))
 
 
 def state_to_sample(msg: AircraftState) -> StateSample:
@@ -47,6 +67,14 @@ def state_to_sample(msg: AircraftState) -> StateSample:
     p = msg.position
     return StateSample(stamp=to_seconds(msg.header.stamp), frame_id=msg.header.frame_id, x=p.x, y=p.y, z=p.z,
                        heading=msg.heading, airspeed=msg.airspeed, bank=msg.bank_angle)
+
+
+def sample_to_state(s: StateSample) -> AircraftState:
+    """StateSample -> AircraftState (inverse of state_to_sample)."""
+    msg = AircraftState(heading=float(s.heading), airspeed=float(s.airspeed), bank_angle=float(s.bank))
+    msg.header.stamp, msg.header.frame_id = to_stamp(s.stamp), s.frame_id
+    msg.position.x, msg.position.y, msg.position.z = float(s.x), float(s.y), float(s.z)
+    return msg
 
 
 def _unit(q: Quaternion) -> tuple[float, float, float, float]:
@@ -118,9 +146,18 @@ def approach_path(attempt: Plan, in_force: Plan | None) -> ApproachPath:
         msg.header.frame_id = in_force.frame_id
         msg.downrange, msg.cost = float(in_force.downrange), float(in_force.cost)
         msg.turn_direction = int(in_force.turn_direction)
-        for name in ("arc_length", "x", "y", "heading", "curvature", "curvature_rate", "bank_angle"):
+        for name in PATH_ARRAYS:
             setattr(msg, name, array.array("d", getattr(in_force, name).astype(float).tobytes()))
     return msg
+
+
+def plan_of_message(msg: ApproachPath) -> Plan:
+    """A Plan carrying what an approach_path message says (inverse of approach_path for a plan in force)."""
+    arrays = {name: np.asarray(getattr(msg, name), float) for name in PATH_ARRAYS}
+    return Plan(status=Status(msg.status), message=msg.message, frame_id=msg.header.frame_id,
+                stamp=to_seconds(msg.header.stamp), downrange=msg.downrange, cost=msg.cost,
+                residual_norm=msg.residual_norm, linear_solves=msg.linear_solves, solve_time=msg.solve_time,
+                turn_direction=msg.turn_direction, **arrays)
 
 
 def nav_path(plan: Plan, stamp: Time, z: float = 0.0) -> Path:
@@ -143,6 +180,11 @@ def bank_command(cmd: Command, stamp: Time, frame_id: str) -> BankCommand:
                       else 0.0)
     msg.header.stamp, msg.header.frame_id = stamp, frame_id
     return msg
+
+
+def command_of_message(msg: BankCommand) -> Command:
+    """A Command carrying what a bank_command message says (inverse of bank_command; no cross track)."""
+    return Command(Status(msg.status), msg.bank_angle, msg.bank_rate, msg.remaining_downrange)
 
 
 def _number(value: float, fmt: str) -> str:

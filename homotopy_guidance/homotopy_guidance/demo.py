@@ -10,53 +10,55 @@ from __future__ import annotations
 
 import argparse
 import math
-import shutil
 import subprocess
 import sys
 import time
 from pathlib import Path
 
-from homotopy_guidance.processes import TOOL_DOMAINS, isolate_dds, stop_process_group
+from homotopy_guidance.params import BY_FIELD, load_params_file, write_params_file
+from homotopy_guidance.processes import TOOL_DOMAINS, SpawnError, isolate_dds, spawn_node, stop_node
 
 RUNWAY_LENGTH = 2500.0  # m, drawn only
 SCENARIO = {"x": 0.0, "y": 4000.0, "altitude": 800.0, "heading": math.pi, "airspeed": 65.0}
-NODE_PARAMS = {"downrange.mode": "glide", "glide_ratio": "12.0", "runway.x": "0.0", "runway.y": "0.0",
-               "runway.course": "0.0", "runway.elevation": "0.0", "frame_id": "map"}
+OVERRIDES = {"downrange_mode": "glide", "glide_ratio": 12.0, "runway_x": 0.0, "runway_y": 0.0,
+             "runway_course": 0.0, "runway_elevation": 0.0, "frame_id": "map"}
+"""The scenario's guidance settings (config fields) on top of the installed parameters file."""
 
 
-def start_node(log: Path) -> subprocess.Popen:
-    """The guidance node with the installed params file and the scenario's overrides."""
+def start_node(out: Path) -> subprocess.Popen:
+    """The guidance node with the installed params file and the scenario's overrides (log: out/node.log)."""
     from ament_index_python.packages import get_package_share_directory
 
-    exe = shutil.which("homotopy_guidance_node")
-    if exe is None:
-        sys.exit("homotopy_guidance_node is not on PATH: run `make setup` and `source ros2_ws/activate`")
-    params = Path(get_package_share_directory("homotopy_guidance")) / "config" / "guidance.yaml"
-    args = [exe, "--ros-args", "--params-file", str(params)]
-    for name, value in NODE_PARAMS.items():
-        args += ["-p", f"{name}:={value}"]
-    return subprocess.Popen(args, stdout=log.open("wb"), stderr=subprocess.STDOUT, start_new_session=True)
+    installed = Path(get_package_share_directory("homotopy_guidance")) / "config" / "guidance.yaml"
+    values = {**load_params_file(installed), **{BY_FIELD[f].name: v for f, v in OVERRIDES.items()}}
+    params = write_params_file(values, out / "params.yaml")
+    try:
+        return spawn_node(str(params), sim_time=False, log_path=out / "node.log")
+    except SpawnError as err:
+        sys.exit(str(err))
 
 
 def fly(proc: subprocess.Popen, timeout: float) -> tuple[object, list]:
     """Publish the state until an OK approach_path arrives; returns it and 1 s of bank commands."""
     import rclpy
     from homotopy_guidance_msgs.msg import AircraftState, ApproachPath, BankCommand
-    from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+
+    from homotopy_guidance import conversions
+    from homotopy_guidance.planner import StateSample
+    from homotopy_guidance.qos import qos_profile_latched, qos_profile_reliable
 
     rclpy.init()
     node = rclpy.create_node("homotopy_guidance_demo")
-    latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
     paths, commands = [], []
-    node.create_subscription(ApproachPath, "approach_path", paths.append, latched)
-    node.create_subscription(BankCommand, "bank_command", commands.append, 10)
-    pub = node.create_publisher(AircraftState, "aircraft_state", 10)
+    node.create_subscription(ApproachPath, "approach_path", paths.append, qos_profile_latched())
+    node.create_subscription(BankCommand, "bank_command", commands.append, qos_profile_reliable())
+    pub = node.create_publisher(AircraftState, "aircraft_state", qos_profile_reliable())
 
     def publish() -> None:
-        msg = AircraftState(heading=SCENARIO["heading"], airspeed=SCENARIO["airspeed"])
-        msg.header.stamp, msg.header.frame_id = node.get_clock().now().to_msg(), "map"
-        msg.position.x, msg.position.y, msg.position.z = SCENARIO["x"], SCENARIO["y"], SCENARIO["altitude"]
-        pub.publish(msg)
+        now = node.get_clock().now().nanoseconds / conversions.NANOSECONDS
+        pub.publish(conversions.sample_to_state(StateSample(now, OVERRIDES["frame_id"], SCENARIO["x"], SCENARIO["y"],
+                                                            SCENARIO["altitude"], SCENARIO["heading"],
+                                                            SCENARIO["airspeed"])))
 
     node.create_timer(0.1, publish)
     deadline, plan, settle = time.monotonic() + timeout, None, math.inf
@@ -129,11 +131,11 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     args.out.mkdir(parents=True, exist_ok=True)
     isolate_dds(TOOL_DOMAINS, keep_domain=True)  # a domain of our own unless the caller chose one
-    proc = start_node(args.out / "node.log")
+    proc = start_node(args.out)
     try:
         plan, commands = fly(proc, args.timeout)
     finally:
-        stop_process_group(proc, timeout=10.0)
+        stop_node(proc)
     print(f"scenario: engine out at ({SCENARIO['x']:.0f}, {SCENARIO['y']:.0f}) m, {SCENARIO['altitude']:.0f} m, "
           f"heading {math.degrees(SCENARIO['heading']):.0f} deg (downwind), {SCENARIO['airspeed']:.0f} m/s; "
           f"runway threshold at the origin, landing east")

@@ -23,8 +23,7 @@ from __future__ import annotations
 import math
 import sys
 import threading
-from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass
+from collections.abc import Callable, Sequence
 
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray
@@ -35,102 +34,34 @@ from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescri
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
 from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
-from rclpy.lifecycle import Node, State, TransitionCallbackReturn
+from rclpy.lifecycle import LifecyclePublisher, Node, State, TransitionCallbackReturn
 from rclpy.parameter import Parameter
-from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
+from rclpy.service import Service
+from rclpy.subscription import Subscription
+from rclpy.timer import Timer
 
 from . import conversions
-from .planner import Guidance, GuidanceConfig, Plan, Planner, StateSample
+from .config import Settings
+from .guidance import Guidance, build_guidance
+from .params import BY_NAME, NODE_NAME, PARAMS, Param, help_text, unknown_problem
+from .planner import Plan, Planner, StateSample
+from .qos import qos_profile_latched, qos_profile_reliable, qos_profile_state
 
-NODE_NAME = "homotopy_guidance"
-LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
 DIAGNOSTICS_PERIOD = 1.0  # s, besides one message per plan and per rejected sample
 REQUEST_TURNS = {PlanApproach.Request.TURN_AUTO: "", PlanApproach.Request.TURN_LEFT: "left",
                  PlanApproach.Request.TURN_RIGHT: "right"}
 
 
-@dataclass(frozen=True)
-class Param:
-    """One node parameter: ROS name, default (its type is the parameter's), range and meaning."""
-
-    name: str
-    default: object
-    description: str
-    low: float | None = None
-    high: float | None = None
-    field: str = ""
-    """GuidanceConfig field it fills ('' for node-level settings)."""
-    live: bool = True
-    """False: can only be changed while the node is unconfigured (cleanup, set, configure)."""
-
-
-PARAMS = (
-    Param("frame_id", "map", "ENU frame of the inputs and outputs", field="frame_id", live=False),
-    Param("runway.x", 0.0, "threshold east coordinate (m, ENU)", -1e7, 1e7, "runway_x"),
-    Param("runway.y", 0.0, "threshold north coordinate (m, ENU)", -1e7, 1e7, "runway_y"),
-    Param("runway.course", 0.0, "landing direction (rad, ENU yaw, counter-clockwise from east)",
-          -2 * math.pi, 2 * math.pi, "runway_course"),
-    Param("runway.elevation", 0.0, "threshold elevation (m, same datum as position z)", -1000.0, 10000.0,
-          "runway_elevation"),
-    Param("downrange.mode", "fixed", "fixed: downrange.length, then what remains of the plan; "
-          "glide: glide_ratio x height above the runway", field="downrange_mode"),
-    Param("downrange.length", 6000.0, "path length of the first plan in fixed mode (m)", 1.0, 500000.0,
-          "downrange_length"),
-    Param("glide_ratio", 12.0, "downrange per height above the runway in glide mode (-)", 1.0, 100.0, "glide_ratio"),
-    Param("limits.max_bank", math.radians(30.0), "largest bank angle of a plan and a command (rad)", 0.01, 1.39,
-          "max_bank"),
-    Param("limits.max_roll_rate", math.radians(10.0), "largest roll rate of a plan and a command (rad/s)",
-          0.001, 3.0, "max_roll_rate"),
-    Param("turn", "auto", "auto (lower cost of both), left or right", field="turn"),
-    Param("solver.nodes", 100, "discretisation nodes N of the solver", 4, 2000, "nodes", live=False),
-    Param("solver.steps", 20, "homotopy steps per solve (fixed work)", 1, 1000, "steps"),
-    Param("command_rate", 20.0, "bank_command rate (Hz)", 1.0, 500.0, live=False),
-    Param("replan_period", 1.0, "replan from the latest state this long after the last plan (s)", 0.01, 600.0),
-    Param("input_timeout", 1.0, "input older than this is STALE: wings level (s)", 0.01, 600.0),
-    Param("airspeed", 0.0, "airspeed override (m/s); 0: use the measured speed", 0.0, 400.0, "airspeed"),
-    Param("envelope.radius", 50000.0, "largest accepted distance from the threshold (m)", 10.0, 1e7,
-          "envelope_radius"),
-    Param("replan_deviation", 30.0, "distance from the plan that triggers a replan (m)", 0.1, 1e5,
-          "replan_deviation"),
-    Param("autostart", True, "configure and activate at start-up (read only)"),
-)
-PARAM_BY_NAME = {p.name: p for p in PARAMS}
-
-
-@dataclass(frozen=True)
-class Settings:
-    """Every parameter, validated together."""
-
-    guidance: GuidanceConfig
-    command_rate: float
-    replan_period: float
-    input_timeout: float
-
-    @classmethod
-    def from_values(cls, values: Mapping[str, object]) -> Settings:
-        fields = {p.field: values[p.name] for p in PARAMS if p.field}
-        return cls(GuidanceConfig(**fields), float(values["command_rate"]), float(values["replan_period"]),
-                   float(values["input_timeout"]))
-
-    def invalid_reason(self) -> str:
-        """Why these settings cannot be used, or ''."""
-        reason = self.guidance.invalid_reason()
-        if reason:
-            return reason
-        if not self.input_timeout >= 2.0 / self.command_rate:
-            return (f"input_timeout {self.input_timeout:g} s must span at least two command periods "
-                    f"(2 / command_rate = {2.0 / self.command_rate:g} s)")
-        return ""
-
-
 def descriptor(p: Param) -> ParameterDescriptor:
-    """ParameterDescriptor with the description and range of a parameter."""
-    d = ParameterDescriptor(description=p.description, read_only=p.name == "autostart")
+    """ParameterDescriptor of a schema parameter: description (with unit and choices), range, read-only."""
+    unit = f" ({p.unit})" if p.unit and p.unit != "-" else ""
+    choices = f"; one of {', '.join(p.choices)}" if p.choices else ""
+    d = ParameterDescriptor(description=f"{p.description}{unit}{choices}", read_only=p.read_only)
     if not p.live:
         d.additional_constraints = "changeable only while unconfigured"
-    if isinstance(p.default, int) and p.low is not None:
+    if p.type_name == "integer" and p.low is not None:
         d.integer_range = [IntegerRange(from_value=int(p.low), to_value=int(p.high), step=1)]
-    elif isinstance(p.default, float) and p.low is not None:
+    elif p.type_name == "double" and p.low is not None and not p.optional:
         d.floating_point_range = [FloatingPointRange(from_value=p.low, to_value=p.high, step=0.0)]
     return d
 
@@ -172,7 +103,11 @@ class PlanningWorker:
 
 
 class GuidanceNode(Node):
-    """Managed node ``homotopy_guidance``: see the module docstring and the README."""
+    """Managed node ``homotopy_guidance``: see the module docstring and the README.
+
+    Everything ``on_configure`` creates is a typed attribute (None while unconfigured) and is
+    destroyed by ``on_cleanup``, as in ros2/demos' ``lifecycle_py`` talker.
+    """
 
     def __init__(self, **kwargs: object) -> None:
         super().__init__(NODE_NAME, **kwargs)
@@ -188,9 +123,22 @@ class GuidanceNode(Node):
         self._settings: Settings | None = None
         self._worker: PlanningWorker | None = None
         self._active = False
-        self._entities: dict[str, object] = {}
         self._command_status: int | None = None
         """Status of the last bank_command: a change is reported on /diagnostics at once."""
+        self._approach_path_pub: LifecyclePublisher | None = None
+        self._path_pub: LifecyclePublisher | None = None
+        self._bank_command_pub: LifecyclePublisher | None = None
+        self._diagnostics_pub: LifecyclePublisher | None = None
+        self._state_sub: Subscription | None = None
+        self._odom_sub: Subscription | None = None
+        self._command_timer: Timer | None = None
+        self._diagnostics_timer: Timer | None = None
+        self._plan_service: Service | None = None
+
+    def startup_overrides(self) -> list[str]:
+        """Names given at start-up (params files, ``-p``): rclpy keeps them in its protected
+        ``_parameter_overrides``, which a Node subclass may read."""
+        return list(self._parameter_overrides)
 
     # --- parameters -------------------------------------------------------------------------
 
@@ -203,7 +151,7 @@ class GuidanceNode(Node):
     def _validate_parameters(self, params: list[Parameter]) -> SetParametersResult:
         """Accept a set only if the whole resulting configuration is valid (rclpy already checked types/ranges)."""
         if self._guidance is not None:
-            frozen = [p.name for p in params if p.name in PARAM_BY_NAME and not PARAM_BY_NAME[p.name].live]
+            frozen = [p.name for p in params if p.name in BY_NAME and not BY_NAME[p.name].live]
             if frozen:
                 return SetParametersResult(successful=False, reason=(
                     f"{', '.join(frozen)} can only be changed while unconfigured (cleanup, set, configure)"))
@@ -234,10 +182,8 @@ class GuidanceNode(Node):
         if reason:
             self.get_logger().error(f"configure failed: {reason}")
             return TransitionCallbackReturn.FAILURE
-        planner = Planner(settings.guidance)
-        planner.warm_up()
         self._settings = settings
-        self._guidance = Guidance(planner, settings.replan_period, settings.input_timeout)
+        self._guidance = build_guidance(settings)
         self._create_interfaces(settings)
         self.get_logger().info(f"configured: {settings.guidance}")
         return super().on_configure(state)
@@ -247,8 +193,8 @@ class GuidanceNode(Node):
         result = super().on_activate(state)
         self._worker = PlanningWorker(self._guidance, self._now, self._publish_plan,
                                       lambda m: self.get_logger().error(m))
-        for name in ("command_timer", "diagnostics_timer"):
-            self._entities[name].reset()
+        self._command_timer.reset()
+        self._diagnostics_timer.reset()
         self._active = True
         self.get_logger().info("active")
         return result
@@ -281,37 +227,45 @@ class GuidanceNode(Node):
         if self._worker is not None:
             self._worker.stop()
             self._worker = None
-        for name in ("command_timer", "diagnostics_timer"):
-            if name in self._entities:
-                self._entities[name].cancel()
+        for timer in (self._command_timer, self._diagnostics_timer):
+            if timer is not None:
+                timer.cancel()
 
     def _create_interfaces(self, settings: Settings) -> None:
-        group, e = self._io_group, self._entities
-        e["approach_path"] = self.create_lifecycle_publisher(ApproachPath, "approach_path", LATCHED)
-        e["path"] = self.create_lifecycle_publisher(Path, "path", LATCHED)
-        e["bank_command"] = self.create_lifecycle_publisher(BankCommand, "bank_command", 10)
-        e["diagnostics"] = self.create_lifecycle_publisher(DiagnosticArray, "/diagnostics", 10)
-        e["state_sub"] = self.create_subscription(AircraftState, "aircraft_state", self._on_state,
-                                                  qos_profile_sensor_data, callback_group=group)
-        e["odom_sub"] = self.create_subscription(Odometry, "odom", self._on_odom, qos_profile_sensor_data,
-                                                 callback_group=group)
-        e["command_timer"] = self.create_timer(1.0 / settings.command_rate, self._on_command_timer,
-                                               callback_group=group, autostart=False)
-        e["diagnostics_timer"] = self.create_timer(DIAGNOSTICS_PERIOD, self._publish_diagnostics,
-                                                   callback_group=group, autostart=False)
-        e["plan_service"] = self.create_service(PlanApproach, "plan_approach", self._on_plan_approach,
-                                                callback_group=self._service_group)
+        group = self._io_group
+        self._approach_path_pub = self.create_lifecycle_publisher(ApproachPath, "approach_path",
+                                                                  qos_profile_latched())
+        self._path_pub = self.create_lifecycle_publisher(Path, "path", qos_profile_latched())
+        self._bank_command_pub = self.create_lifecycle_publisher(BankCommand, "bank_command", qos_profile_reliable())
+        self._diagnostics_pub = self.create_lifecycle_publisher(DiagnosticArray, "/diagnostics",
+                                                                qos_profile_reliable())
+        self._state_sub = self.create_subscription(AircraftState, "aircraft_state", self._on_state,
+                                                   qos_profile_state(), callback_group=group)
+        self._odom_sub = self.create_subscription(Odometry, "odom", self._on_odom, qos_profile_state(),
+                                                  callback_group=group)
+        self._command_timer = self.create_timer(1.0 / settings.command_rate, self._on_command_timer,
+                                                callback_group=group, autostart=False)
+        self._diagnostics_timer = self.create_timer(DIAGNOSTICS_PERIOD, self._publish_diagnostics,
+                                                    callback_group=group, autostart=False)
+        self._plan_service = self.create_service(PlanApproach, "plan_approach", self._on_plan_approach,
+                                                 callback_group=self._service_group)
 
     def _teardown(self) -> None:
         self.pause()
-        destroy = {"approach_path": self.destroy_lifecycle_publisher, "path": self.destroy_lifecycle_publisher,
-                   "bank_command": self.destroy_lifecycle_publisher, "diagnostics": self.destroy_lifecycle_publisher,
-                   "state_sub": self.destroy_subscription, "odom_sub": self.destroy_subscription,
-                   "command_timer": self.destroy_timer, "diagnostics_timer": self.destroy_timer,
-                   "plan_service": self.destroy_service}
-        for name, entity in self._entities.items():
-            destroy[name](entity)
-        self._entities.clear()
+        for pub in (self._approach_path_pub, self._path_pub, self._bank_command_pub, self._diagnostics_pub):
+            if pub is not None:
+                self.destroy_lifecycle_publisher(pub)
+        for sub in (self._state_sub, self._odom_sub):
+            if sub is not None:
+                self.destroy_subscription(sub)
+        for timer in (self._command_timer, self._diagnostics_timer):
+            if timer is not None:
+                self.destroy_timer(timer)
+        if self._plan_service is not None:
+            self.destroy_service(self._plan_service)
+        self._approach_path_pub = self._path_pub = self._bank_command_pub = self._diagnostics_pub = None
+        self._state_sub = self._odom_sub = self._command_timer = self._diagnostics_timer = None
+        self._plan_service = None
         self._guidance, self._settings = None, None
 
     # --- callbacks --------------------------------------------------------------------------
@@ -349,7 +303,7 @@ class GuidanceNode(Node):
             return
         now = self.get_clock().now()
         cmd = self._guidance.command(now.nanoseconds * 1e-9)
-        self._entities["bank_command"].publish(
+        self._bank_command_pub.publish(
             conversions.bank_command(cmd, now.to_msg(), self._settings.guidance.frame_id))
         if cmd.status != self._command_status:  # e.g. STALE: not up to a DIAGNOSTICS_PERIOD later
             self._command_status = cmd.status
@@ -358,11 +312,11 @@ class GuidanceNode(Node):
     def _publish_plan(self, attempt: Plan) -> None:
         """Worker thread: publish the outcome of a planning attempt."""
         in_force = self._guidance.plan_in_force
-        self._entities["approach_path"].publish(conversions.approach_path(attempt, in_force))
+        self._approach_path_pub.publish(conversions.approach_path(attempt, in_force))
         if attempt.ok:
             stamp = self.get_clock().now().to_msg()
             elevation = self._settings.guidance.runway_elevation
-            self._entities["path"].publish(conversions.nav_path(attempt, stamp, elevation))
+            self._path_pub.publish(conversions.nav_path(attempt, stamp, elevation))
         else:
             self.get_logger().warning(f"planning: {attempt.status.name}: {attempt.message}", throttle_duration_sec=1.0)
         self._publish_diagnostics()
@@ -374,7 +328,7 @@ class GuidanceNode(Node):
         t = now.nanoseconds * 1e-9
         msg = conversions.diagnostics(self.get_fully_qualified_name(), now.to_msg(), g.command(t), g.last_attempt,
                                       g.input_age(t), g.rejections, g.last_rejection)
-        self._entities["diagnostics"].publish(msg)
+        self._diagnostics_pub.publish(msg)
 
     def _on_plan_approach(self, request: PlanApproach.Request,
                           response: PlanApproach.Response) -> PlanApproach.Response:
@@ -395,13 +349,39 @@ class GuidanceNode(Node):
         return response
 
 
+USAGE = """usage: homotopy_guidance_node [-h] [--ros-args [-p NAME:=VALUE ...] [--params-file FILE] [-r ...]]
+
+The homotopy emergency-approach guidance node (a managed lifecycle node named homotopy_guidance):
+aircraft_state or odom in; approach_path, path, bank_command and /diagnostics out; the
+plan_approach service. Method: the homotopy (continuation) method of Seiya Ueno,
+"Numerical Methods for Trajectory Optimization of Aircraft", fixed-step RK4 on the necessary
+conditions. Doubles need a decimal point (1200.0). A wrong type, a value out of range or an
+unknown name under the node's own prefixes stops the node with exit code 2; other unknown names
+get a warning.
+
+parameters (name (type, default, range) [unit]):
+"""
+
+
 def main(args: list[str] | None = None) -> int:
     """Console script ``homotopy_guidance_node``: spin the node (autostart: configure and activate)."""
-    rclpy.init(args=args)
+    argv = sys.argv if args is None else args
+    if {"-h", "--help"} & set(rclpy.utilities.remove_ros_args(argv)[1:]):
+        sys.stdout.write(USAGE + help_text() + "\n")
+        return 0
+    rclpy.init(args=argv)
     try:
         node = GuidanceNode()
     except (InvalidParameterValueException, InvalidParameterTypeException) as exc:
         rclpy.logging.get_logger(NODE_NAME).fatal(f"invalid parameter at start-up: {exc}")
+        rclpy.try_shutdown()
+        return 2
+    error, warning = unknown_problem(node.startup_overrides(), "start-up parameters")
+    if warning:
+        node.get_logger().warning(warning)
+    if error:
+        node.get_logger().fatal(error)
+        node.destroy_node()
         rclpy.try_shutdown()
         return 2
     if node.get_parameter("autostart").value and \

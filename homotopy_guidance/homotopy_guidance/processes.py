@@ -1,5 +1,6 @@
-"""Child processes of the tools and the tests: a DDS domain of their own, and stopping a child
-started in a session of its own (a node and whatever it spawned)."""
+"""Child processes of the tools and the tests: a DDS domain of their own, the guidance node spawned
+in a namespace of its own, and stopping a child started in a session of its own (a node and
+whatever it spawned)."""
 
 from __future__ import annotations
 
@@ -49,3 +50,69 @@ def stop_process_group(proc: subprocess.Popen, timeout: float = 5.0) -> int:
         except subprocess.TimeoutExpired:
             continue
     return proc.wait()
+
+
+# ------------------------------------------------------------------------------ the guidance node as a child
+NODE_EXECUTABLE = "homotopy_guidance_node"
+"""The console script the tools (live replay, sim, demo) spawn."""
+
+
+class SpawnError(Exception):
+    """The guidance node could not be started (not on PATH)."""
+
+
+def unique_namespace(prefix: str) -> str:
+    """A ROS namespace no other process uses (the second layer of isolation, after the domain)."""
+    import uuid
+
+    return f"/{prefix}_{uuid.uuid4().hex[:10]}"
+
+
+def node_remaps(namespace: str) -> list[str]:
+    """--ros-args that put every topic of the node, /clock and /diagnostics included, under ``namespace``.
+
+    A private DDS domain alone is not enough on a shared machine: ids are picked from small
+    ranges, and a stray node in the same domain would answer our states and read our /clock.
+    """
+    if not namespace:
+        return []
+    return ["-r", f"__ns:={namespace}", "-r", f"/clock:={namespace}/clock", "-r",
+            f"/diagnostics:={namespace}/diagnostics"]
+
+
+def absolute(namespace: str, topic: str) -> str:
+    """``/clock`` or ``/diagnostics`` as remapped by :func:`node_remaps`."""
+    return f"{namespace}{topic}" if namespace else topic
+
+
+def spawn_node(params_file: str | None, namespace: str = "", sim_time: bool = True,
+               log_path: os.PathLike | None = None) -> subprocess.Popen:
+    """Start ``homotopy_guidance_node`` in a session of its own (output to ``log_path`` or a temp file).
+
+    ``sim_time``: with ``use_sim_time:=true`` (the replay and the sim own the clock). The output
+    is read back by :func:`stop_node`. SpawnError if the node is not on PATH.
+    """
+    import shutil
+    import tempfile
+
+    exe = shutil.which(NODE_EXECUTABLE)
+    if exe is None:
+        raise SpawnError(f"{NODE_EXECUTABLE} is not on PATH (make setup; source ros2_ws/activate)")
+    argv = [exe, "--ros-args", *(["-p", "use_sim_time:=true"] if sim_time else []), *node_remaps(namespace)]
+    if params_file:
+        argv += ["--params-file", str(params_file)]
+    log = open(log_path, "wb") if log_path else tempfile.TemporaryFile()  # noqa: SIM115 -- closed by stop_node
+    proc = subprocess.Popen(argv, stdin=subprocess.DEVNULL, stdout=log, stderr=subprocess.STDOUT,
+                            env=dict(os.environ), start_new_session=True)
+    proc.log = log  # type: ignore[attr-defined]
+    return proc
+
+
+def stop_node(proc: subprocess.Popen) -> str:
+    """Stop a node from :func:`spawn_node` (SIGINT, then harder); returns its output (for error messages)."""
+    stop_process_group(proc)
+    proc.log.flush()
+    proc.log.seek(0)
+    text = proc.log.read().decode(errors="replace")
+    proc.log.close()
+    return text

@@ -52,184 +52,57 @@ type than the node declares, or out of the node's range) and output paths that c
 (``--out`` exists or ``--report`` cannot be created there: checked before the replay starts)
 and, for a live replay that spawns its node, no ``homotopy_guidance_node`` on PATH
 print one line and exit with code 2; the output bag is closed properly in every case, keeping
-what was written. Unknown parameter names in ``--params`` are named in a warning on stderr (the
-node ignores them too). If the report figure cannot be written after the replay, the summary is
-still printed, then the error (exit code 2). Exit code 1: the live node failed or diverged.
+what was written. Unknown parameter names in ``--params`` are reported as the node reports them
+(:mod:`homotopy_guidance.params`): one under the node's own prefixes (a typo) is an error (exit
+code 2), any other is named in a warning on stderr. If the report figure cannot be written after
+the replay, the summary is still printed, then the error (exit code 2). Exit code 1: the live node
+failed or diverged.
 """
 
 from __future__ import annotations
 
 import argparse
-import difflib
 import json
 import math
-import os
 import shutil
 import statistics
 import sys
 import time
-from collections.abc import Callable, Iterable, Mapping
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
-import yaml
 
-from homotopy_guidance.bags import (
-    BagError,
-    OutputBag,
-    StateSource,
-    output_bag_for_replay,
+from homotopy_guidance import conversions
+from homotopy_guidance.bags import BagError, OutputBag, StateSource, output_bag_for_replay
+from homotopy_guidance.config import Settings, settings_from
+from homotopy_guidance.flight_figure import flight_figure
+from homotopy_guidance.guidance import Guidance, build_guidance
+from homotopy_guidance.outputs import OutputError, check_output_path, check_report_path
+from homotopy_guidance.params import ParamError, check_names_and_values, load_params_file, write_params_file
+from homotopy_guidance.planner import Command, Plan, StateSample
+from homotopy_guidance.processes import (
+    NODE_EXECUTABLE,
+    TOOL_DOMAINS,
+    SpawnError,
+    absolute,
+    isolate_dds,
+    spawn_node,
+    stop_node,
+    unique_namespace,
 )
-from homotopy_guidance.planner import (
-    Command,
-    Guidance,
-    Plan,
-    Planner,
-    StateSample,
-    Status,
-)
-from homotopy_guidance.processes import TOOL_DOMAINS, isolate_dds
+from homotopy_guidance.qos import qos_profile_latched, qos_profile_reliable
 
-NS = 1_000_000_000
+PROG = "homotopy_guidance_replay"
+NS = conversions.NANOSECONDS
 SETTLE = 0.03
 """Live: real seconds given to the node to take the samples in flight before a time-triggered replan."""
 PREROLL_STEP_WAIT = 0.5
 """Live: real seconds without a command before the pre-roll clock moves to the next grid point."""
-
-
-# ------------------------------------------------------------------------------ parameters
-def flatten(tree: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
-    """Nested ROS parameter dicts -> dotted names."""
-    flat: dict[str, Any] = {}
-    for key, value in tree.items():
-        name = f"{prefix}{key}"
-        if isinstance(value, Mapping):
-            flat.update(flatten(value, name + "."))
-        else:
-            flat[name] = value
-    return flat
-
-
-def params_from_file(path: str | Path | None) -> dict[str, Any]:
-    """Parameter values of ``homotopy_guidance`` (or ``/**``) in a ROS 2 params file; {} for None."""
-    if path is None:
-        return {}
-    try:
-        data = yaml.safe_load(Path(path).read_text()) or {}
-    except (OSError, yaml.YAMLError) as err:
-        raise BagError(f"cannot read the params file {path}: {err}") from err
-    values: dict[str, Any] = {}
-    for node_name in ("/**", "homotopy_guidance", "/homotopy_guidance"):
-        section = data.get(node_name, {}) if isinstance(data, dict) else {}
-        values.update(flatten(section.get("ros__parameters", {}) if isinstance(section, dict) else {}))
-    if not values:
-        raise BagError(f"{path}: no homotopy_guidance ros__parameters")
-    return values
-
-
-NODE_EXECUTABLE = "homotopy_guidance_node"
-"""The console script a live replay (or the sim) spawns."""
-ROS_PARAMS = ("use_sim_time",)
-"""Parameters every ROS node has: known, but set by the tools themselves (the node runs on sim time)."""
-
-
-def param_problem(p: Any, value: Any) -> str:  # noqa: ANN401
-    """Why ``value`` cannot be node parameter ``p``, or ''.
-
-    The node's rules: the type of the declared default (an integer is fine for a double, nothing
-    else converts, as ROS parameters are strictly typed) and the descriptor's range.
-    """
-    default = p.default
-    number = isinstance(value, (int, float)) and not isinstance(value, bool)
-    if isinstance(default, bool):
-        ok, kind = isinstance(value, bool), "a boolean (true or false)"
-    elif isinstance(default, int):
-        ok, kind = number and isinstance(value, int), "an integer"
-    elif isinstance(default, float):
-        ok, kind = number, "a number"
-    else:
-        ok, kind = isinstance(value, str), "a string"
-    if not ok:
-        return f"{p.name} must be {kind}, not {value!r} ({type(value).__name__})"
-    if p.low is not None and not p.low <= value <= p.high:
-        return f"{p.name} = {value!r} is out of the node's range [{p.low:g}, {p.high:g}]"
-    return ""
-
-
-def unknown_params(values: Mapping[str, Any]) -> list[str]:
-    """Names in ``values`` that are no parameter of the node, each with the likely meant one if any."""
-    from homotopy_guidance.node import PARAM_BY_NAME
-
-    unknown = []
-    for name in sorted(set(values) - set(PARAM_BY_NAME) - set(ROS_PARAMS)):
-        close = difflib.get_close_matches(name, list(PARAM_BY_NAME), n=1)
-        unknown.append(f"{name} (did you mean {close[0]}?)" if close else name)
-    return unknown
-
-
-def warn_unknown_params(values: Mapping[str, Any], source: str | Path, prog: str) -> None:
-    """One warning line on stderr naming the unknown parameter names of ``source``, if any."""
-    unknown = unknown_params(values)
-    if unknown:
-        print(f"{prog}: warning: {source}: unknown parameter name(s), ignored: {', '.join(unknown)}",
-              file=sys.stderr)
-
-
-def settings_from(values: Mapping[str, Any]) -> Any:  # noqa: ANN401
-    """The node's validated Settings from parameter overrides on top of the node's defaults.
-
-    BagError (exit code 2) for a value of the wrong type or out of range (:func:`param_problem`)
-    and for an inconsistent set; unknown names are ignored (see :func:`unknown_params`).
-    """
-    from homotopy_guidance.node import PARAM_BY_NAME, PARAMS, Settings
-
-    merged = {p.name: p.default for p in PARAMS}
-    problems = []
-    for name, value in values.items():
-        if name in PARAM_BY_NAME and name not in ROS_PARAMS:
-            p = PARAM_BY_NAME[name]
-            problem = param_problem(p, value)
-            if problem:
-                problems.append(problem)
-            else:
-                merged[name] = float(value) if isinstance(p.default, float) else value
-    if problems:
-        raise BagError(f"invalid parameters: {'; '.join(problems)}")
-    try:
-        settings = Settings.from_values(merged)
-        reason = settings.invalid_reason()
-    except (TypeError, ValueError) as err:
-        reason = str(err)
-    if reason:
-        raise BagError(f"invalid parameters: {reason}")
-    return settings
-
-
-def node_params_file(values: Mapping[str, Any], path: str | Path) -> Path:
-    """A clean ROS 2 params file for the node: known names only, typed like the node's defaults."""
-    from homotopy_guidance.node import PARAMS
-
-    typed: dict[str, Any] = {}
-    for p in PARAMS:
-        if p.name in values and p.name != "autostart":
-            v = values[p.name]
-            typed[p.name] = float(v) if isinstance(p.default, float) else int(v) if isinstance(p.default, int) \
-                and not isinstance(p.default, bool) else v
-    path = Path(path)
-    # "/**": whatever namespace the node is started in (node_remaps)
-    path.write_text(yaml.safe_dump({"/**": {"ros__parameters": typed}}, sort_keys=True))
-    return path
-
-
-def new_guidance(settings: Any, note: Callable[[str], None] | None = None) -> Guidance:  # noqa: ANN401
-    """The Guidance the node builds in on_configure (planner warmed up; ``note`` told before, it may take a while)."""
-    planner = Planner(settings.guidance)
-    if note is not None:
-        note("compiling/loading the solver (numba; up to ~20 s on a cold cache) ...")
-    planner.warm_up()
-    return Guidance(planner, settings.replan_period, settings.input_timeout)
+RECORD_DEPTH = 1000
+"""Live: history depth of the recorder's subscriptions (nothing dropped between two spins)."""
 
 
 # ------------------------------------------------------------------------------ the schedule
@@ -287,12 +160,10 @@ class Schedule:
 
 
 # ------------------------------------------------------------------------------ offline
-def run_offline(source: Any, settings: Any, out: OutputBag | None = None,  # noqa: ANN401
+def run_offline(source: StateSource, settings: Settings, out: OutputBag | None = None,
                 progress: Callable[[int, int], None] | None = None, rec: Record | None = None) -> Record:
     """Feed ``(t_ns, sample, raw)`` items in bag time through Guidance (no DDS); outputs into ``out``."""
-    from homotopy_guidance import conversions
-
-    guidance, rec = new_guidance(settings, getattr(progress, "note", None)), rec if rec is not None else Record()
+    guidance, rec = build_guidance(settings, getattr(progress, "note", None)), rec if rec is not None else Record()
     frame, name = settings.guidance.frame_id, "homotopy_guidance"
 
     def on_plan(p: Plan, now: float) -> None:
@@ -301,7 +172,7 @@ def run_offline(source: Any, settings: Any, out: OutputBag | None = None,  # noq
         rec.paths.append(msg)
         t_ns = round(now * NS)
         _write(out, "approach_path", t_ns, msg)
-        _write(out, "/diagnostics", t_ns, _diagnostics(conversions, name, guidance, now))
+        _write(out, "/diagnostics", t_ns, _diagnostics(name, guidance, now))
 
     schedule = Schedule(guidance, settings.command_rate, on_plan)
     for t_ns, sample, _ in source:
@@ -312,7 +183,7 @@ def run_offline(source: Any, settings: Any, out: OutputBag | None = None,  # noq
         rec.messages += 1
         if reason:
             rec.rejected += 1
-            _write(out, "/diagnostics", t_ns, _diagnostics(conversions, name, guidance, t_ns * 1e-9))
+            _write(out, "/diagnostics", t_ns, _diagnostics(name, guidance, t_ns * 1e-9))
         else:
             rec.states.append(sample)
         if progress is not None:
@@ -321,15 +192,13 @@ def run_offline(source: Any, settings: Any, out: OutputBag | None = None,  # noq
 
 
 def _offline_command(guidance: Guidance, rec: Record, out: OutputBag | None, tick_ns: int, frame: str) -> None:
-    from homotopy_guidance import conversions
-
     now = tick_ns * 1e-9
     cmd: Command = guidance.command(now)
     rec.commands.append((now, cmd.bank_angle, int(cmd.status)))
     _write(out, "bank_command", tick_ns, conversions.bank_command(cmd, conversions.to_stamp(now), frame))
 
 
-def _diagnostics(conversions: Any, name: str, g: Guidance, now: float) -> Any:
+def _diagnostics(name: str, g: Guidance, now: float) -> Any:  # noqa: ANN401 -- an rclpy message
     return conversions.diagnostics(name, conversions.to_stamp(now), g.command(now), g.last_attempt, g.input_age(now),
                                    g.rejections, g.last_rejection)
 
@@ -438,13 +307,12 @@ def main(args: list[str] | None = None) -> int:
             check_report_path(ns.report)
         if not (ns.offline or ns.no_spawn) and shutil.which(NODE_EXECUTABLE) is None:
             raise BagError(f"{NODE_EXECUTABLE} is not on PATH (make setup; source ros2_ws/activate)")
-        values = params_from_file(ns.params)
-        warn_unknown_params(values, ns.params, "homotopy_guidance_replay")
+        values = checked_params(ns.params, PROG)
         settings = settings_from(values)
         if ns.params is None:
-            g = settings.guidance
-            print(f"homotopy_guidance_replay: no --params: default parameters (runway threshold at "
-                  f"({g.runway_x:g}, {g.runway_y:g}) m, course {math.degrees(g.runway_course):g} deg); "
+            threshold = settings.guidance.threshold
+            print(f"{PROG}: no --params: default parameters (runway threshold at "
+                  f"({threshold.x:g}, {threshold.y:g}) m, course {math.degrees(threshold.course):g} deg); "
                   "pass the params file the flight was flown with", file=sys.stderr)
         source = StateSource(ns.input, ns.topic)
         out = output_bag_for_replay(ns.out, ns.storage) if ns.out else None
@@ -452,56 +320,37 @@ def main(args: list[str] | None = None) -> int:
         if ns.offline:
             run_offline(source, settings, out, progress, rec)
         else:
-            run_live(source, settings, ns, out, progress, rec)
-    except BagError as err:
-        print(f"homotopy_guidance_replay: error: {err}{_kept(out)}", file=sys.stderr)
+            run_live(source, settings, values, ns, out, progress, rec)
+    except (BagError, OutputError, ParamError, SpawnError) as err:
+        print(f"{PROG}: error: {err}{_kept(out)}", file=sys.stderr)
         return 2
     except LiveError as err:
-        print(f"homotopy_guidance_replay: live replay failed: {err}{_kept(out)}", file=sys.stderr)
+        print(f"{PROG}: live replay failed: {err}{_kept(out)}", file=sys.stderr)
         return 1
     finally:
         for closing in (out, source):
             if closing is not None:
                 closing.close()
     if rec.messages == 0:
-        print(f"homotopy_guidance_replay: error: {ns.input}: topic {source.topic.name} has no messages",
+        print(f"{PROG}: error: {ns.input}: topic {source.topic.name} has no messages",
               file=sys.stderr)
         return 2
     return report_and_print(rec, settings, ns, source, out)
 
 
-def check_output_path(path: str | Path, option: str, overwrite: bool = False) -> None:
-    """BagError (exit code 2) unless ``path`` can be written, before the work that makes it starts.
+def checked_params(path: str | None, prog: str) -> dict[str, Any]:
+    """The node's parameter values of a params file ({} for None), unknown names reported as the node does.
 
-    It must not exist (unless ``overwrite``; then it must not be a directory), and its nearest
-    existing ancestor must be a writable directory (the missing ones are created when writing).
+    ParamError for a typo under the node's prefixes or a wrong type or range (all of them in one message);
+    a warning line on stderr for other unknown names.
     """
-    p = Path(path)
-    try:
-        if p.exists() or p.is_symlink():
-            if not overwrite:
-                raise BagError(f"{option} {p} exists already; not overwriting it")
-            if p.is_dir():
-                raise BagError(f"{option} {p} is a directory")
-        parent = p.absolute().parent
-        while not parent.exists() and parent != parent.parent:
-            parent = parent.parent
-        if not parent.is_dir():
-            raise BagError(f"{option} {p} cannot be created: {parent} is not a directory")
-        if not os.access(parent, os.W_OK | os.X_OK):
-            raise BagError(f"{option} {p} cannot be created: {parent} is not writable")
-    except OSError as err:
-        raise BagError(f"{option} {p} cannot be created: {err}") from err
-
-
-def check_report_path(path: str | Path, option: str = "--report") -> None:
-    """BagError unless ``path`` can take the report figure (an existing file is replaced)."""
-    from homotopy_core.figures import figure_format_error
-
-    check_output_path(path, option, overwrite=True)
-    reason = figure_format_error(path)
-    if reason:
-        raise BagError(f"{option}: {reason}")
+    if path is None:
+        return {}
+    values = load_params_file(path)
+    warning = check_names_and_values(values, path)
+    if warning:
+        print(f"{prog}: warning: {warning}", file=sys.stderr)
+    return values
 
 
 def _kept(out: OutputBag | None) -> str:
@@ -512,7 +361,7 @@ def _kept(out: OutputBag | None) -> str:
     return f" (output bag {out.path} closed with what was written: {counts})"
 
 
-def report_and_print(rec: Record, settings: Any, ns: argparse.Namespace, source: StateSource,  # noqa: ANN401
+def report_and_print(rec: Record, settings: Settings, ns: argparse.Namespace, source: StateSource,
                      out: OutputBag | None) -> int:
     """The optional PNG report, then the summary (text or JSON) in any case; the exit code (2: no report)."""
     summary = summarize(rec, "offline" if ns.offline else "live", str(ns.input), source.topic.name)
@@ -532,7 +381,7 @@ def report_and_print(rec: Record, settings: Any, ns: argparse.Namespace, source:
         print_summary(summary)
     if error:
         sys.stdout.flush()
-        print(f"homotopy_guidance_replay: error: {error}", file=sys.stderr)
+        print(f"{PROG}: error: {error}", file=sys.stderr)
         return 2
     return 0
 
@@ -550,7 +399,7 @@ def plans_equal(a: Iterable[Any], b: Iterable[Any], tol: float = 1e-9) -> str:
         if (x.status, x.turn_direction, x.header.stamp.sec, x.header.stamp.nanosec) != \
                 (y.status, y.turn_direction, y.header.stamp.sec, y.header.stamp.nanosec):
             return f"plan {i}: status/turn/stamp differ"
-        for name in ("arc_length", "x", "y", "heading", "curvature", "curvature_rate", "bank_angle"):
+        for name in conversions.PATH_ARRAYS:
             u, v = np.asarray(getattr(x, name), float), np.asarray(getattr(y, name), float)
             if u.shape != v.shape or (u.size and float(np.max(np.abs(u - v))) > tol):
                 return f"plan {i}: {name} differs"
@@ -558,60 +407,6 @@ def plans_equal(a: Iterable[Any], b: Iterable[Any], tol: float = 1e-9) -> str:
 
 
 # ------------------------------------------------------------------------------ live
-def unique_namespace(prefix: str) -> str:
-    """A ROS namespace no other process uses (the second layer of isolation, after the domain)."""
-    import uuid
-
-    return f"/{prefix}_{uuid.uuid4().hex[:10]}"
-
-
-def node_remaps(namespace: str) -> list[str]:
-    """--ros-args that put every topic of the node, /clock and /diagnostics included, under ``namespace``.
-
-    A private DDS domain alone is not enough on a shared machine: ids are picked from small
-    ranges, and a stray node in the same domain would answer our states and read our /clock.
-    """
-    if not namespace:
-        return []
-    return ["-r", f"__ns:={namespace}", "-r", f"/clock:={namespace}/clock", "-r",
-            f"/diagnostics:={namespace}/diagnostics"]
-
-
-def absolute(namespace: str, topic: str) -> str:
-    """``/clock`` or ``/diagnostics`` as remapped by :func:`node_remaps`."""
-    return f"{namespace}{topic}" if namespace else topic
-
-
-def spawn_node(params_file: str | None, namespace: str = "", log_path: Path | None = None) -> Any:  # noqa: ANN401
-    """Start ``homotopy_guidance_node`` with ``use_sim_time:=true`` (output to ``log_path`` or a temp file)."""
-    import subprocess
-    import tempfile
-
-    exe = shutil.which(NODE_EXECUTABLE)
-    if exe is None:
-        raise LiveError(f"{NODE_EXECUTABLE} is not on PATH (make setup; source ros2_ws/activate)")
-    argv = [exe, "--ros-args", "-p", "use_sim_time:=true", *node_remaps(namespace)]
-    if params_file:
-        argv += ["--params-file", str(params_file)]
-    log = open(log_path, "wb") if log_path else tempfile.TemporaryFile()  # noqa: SIM115 -- closed by stop_node
-    proc = subprocess.Popen(argv, stdin=subprocess.DEVNULL, stdout=log, stderr=subprocess.STDOUT,
-                            env=dict(os.environ), start_new_session=True)
-    proc.log = log  # type: ignore[attr-defined]
-    return proc
-
-
-def stop_node(proc: Any) -> str:
-    """SIGINT, then harder; returns the node's output (for error messages)."""
-    from homotopy_guidance.processes import stop_process_group
-
-    stop_process_group(proc)
-    proc.log.flush()
-    proc.log.seek(0)
-    text = proc.log.read().decode(errors="replace")
-    proc.log.close()
-    return text
-
-
 class LiveLink:
     """The replay's rclpy node: publishes /clock and states, records the node's outputs."""
 
@@ -622,7 +417,6 @@ class LiveLink:
         from nav_msgs.msg import Odometry
         from rclpy.executors import SingleThreadedExecutor
         from rclpy.node import Node
-        from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
         from rosgraph_msgs.msg import Clock
 
         self.node = Node("homotopy_guidance_replay", namespace=namespace or "/", context=context)
@@ -631,9 +425,7 @@ class LiveLink:
         self.out, self.rec, self.clock_ns = out, rec, 0
         self.last_command_ns = -1
         self.path_stamps: list[int] = []
-        reliable = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
-        latched = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE,
-                             durability=DurabilityPolicy.TRANSIENT_LOCAL)
+        reliable, latched = qos_profile_reliable(RECORD_DEPTH), qos_profile_latched(RECORD_DEPTH)
         self.clock_pub = self.node.create_publisher(Clock, absolute(namespace, "/clock"), 10)
         is_state = state_type.endswith("AircraftState")
         self.state_pub = self.node.create_publisher(AircraftState if is_state else Odometry,
@@ -654,23 +446,19 @@ class LiveLink:
         if topic == "/diagnostics":
             return
         msg = deserialize_message(raw, self._types[topic])
-        stamp = msg.header.stamp.sec * NS + msg.header.stamp.nanosec
+        stamp = conversions.stamp_to_ns(msg.header.stamp)
         if topic == "bank_command":
             self.last_command_ns = max(self.last_command_ns, stamp)
             self.rec.commands.append((stamp * 1e-9, msg.bank_angle, msg.status))
         else:
             self.path_stamps.append(stamp)
             self.rec.paths.append(msg)
-            self.rec.plans.append(plan_of_message(msg))
+            self.rec.plans.append(conversions.plan_of_message(msg))
 
     def publish_clock(self, t_ns: int) -> None:
         """/clock = t_ns (and the bag time of what is recorded from now on)."""
-        from rosgraph_msgs.msg import Clock
-
         self.clock_ns = t_ns
-        msg = Clock()
-        msg.clock.sec, msg.clock.nanosec = divmod(t_ns, NS)
-        self.clock_pub.publish(msg)
+        self.clock_pub.publish(conversions.clock(t_ns))
 
     def spin_until(self, predicate: Callable[[], bool], timeout: float, proc: Any = None) -> bool:
         """Spin until ``predicate()``; False on timeout; LiveError if the spawned node died."""
@@ -689,34 +477,19 @@ class LiveLink:
         self.node.destroy_node()
 
 
-def plan_of_message(msg: Any) -> Plan:
-    """A Plan carrying what an approach_path message says (for the summary and the report)."""
-    arrays = {name: np.asarray(getattr(msg, name), float)
-              for name in ("arc_length", "x", "y", "heading", "curvature", "curvature_rate", "bank_angle")}
-    return Plan(status=Status(msg.status), message=msg.message, frame_id=msg.header.frame_id,
-                stamp=msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9, downrange=msg.downrange,
-                cost=msg.cost, residual_norm=msg.residual_norm, linear_solves=msg.linear_solves,
-                solve_time=msg.solve_time, turn_direction=msg.turn_direction, **arrays)
-
-
 def _stamp_ns(p: Plan) -> int:
-    from homotopy_guidance import conversions
-
-    t = conversions.to_stamp(max(p.stamp, 0.0))
-    return t.sec * NS + t.nanosec
+    return conversions.stamp_to_ns(conversions.to_stamp(max(p.stamp, 0.0)))
 
 
 class LockStep:
     """The live protocol of the module docstring, step by step, against a mirror Guidance."""
 
-    def __init__(self, link: LiveLink, settings: Any, proc: Any, timeout: float,  # noqa: ANN401
+    def __init__(self, link: LiveLink, settings: Settings, proc: Any, timeout: float,  # noqa: ANN401
                  note: Callable[[str], None] | None = None) -> None:
-        from homotopy_guidance import conversions
-
         self.link, self.proc, self.timeout = link, proc, timeout
         self.expected: list[Any] = []
         """The mirror's approach_path messages: what the node must publish."""
-        guidance = new_guidance(settings, note)
+        guidance = build_guidance(settings, note)
 
         def expect(p: Plan, now: float) -> None:
             self.expected.append(conversions.approach_path(p, guidance.plan_in_force))
@@ -804,9 +577,10 @@ class LockStep:
         link.path_stamps.remove(want)
 
 
-def run_live(source: Any, settings: Any, ns: argparse.Namespace, out: OutputBag | None,
-             progress: Callable[[int, int], None] | None = None, rec: Record | None = None) -> Record:
-    """Lock-step replay through a live node (spawned, DDS-isolated, unless ``--no-spawn``)."""
+def run_live(source: StateSource, settings: Settings, values: dict[str, Any], ns: argparse.Namespace,
+             out: OutputBag | None, progress: Callable[[int, int], None] | None = None,
+             rec: Record | None = None) -> Record:
+    """Lock-step replay through a live node (spawned with parameter ``values``, DDS-isolated, unless ``--no-spawn``)."""
     import tempfile
 
     import rclpy
@@ -815,8 +589,7 @@ def run_live(source: Any, settings: Any, ns: argparse.Namespace, out: OutputBag 
     if not ns.no_spawn:
         isolate_dds(TOOL_DOMAINS)
         namespace = namespace or unique_namespace("hg_replay")
-        values = params_from_file(ns.params)
-        params = node_params_file(values, Path(tempfile.mkdtemp()) / "params.yaml") if values else None
+        params = write_params_file(values, Path(tempfile.mkdtemp()) / "params.yaml") if values else None
         proc = spawn_node(str(params) if params else None, namespace)
     context = rclpy.Context()
     rclpy.init(context=context)
@@ -862,31 +635,6 @@ def _drive(lock: LockStep, source: Any, rec: Record, rate: float,  # noqa: ANN40
 
 
 # ------------------------------------------------------------------------------ report
-def draw_runway(ax: Any, cfg: Any, scale: float) -> None:
-    """Threshold marker and an arrow along the landing course."""
-    c, n = math.cos(cfg.runway_course), math.sin(cfg.runway_course)
-    ax.plot([cfg.runway_x, cfg.runway_x + 0.25 * scale * c], [cfg.runway_y, cfg.runway_y + 0.25 * scale * n],
-            color="0.3", linewidth=5, solid_capstyle="butt", label="runway")
-    ax.plot([cfg.runway_x - 0.04 * scale * n, cfg.runway_x + 0.04 * scale * n],
-            [cfg.runway_y + 0.04 * scale * c, cfg.runway_y - 0.04 * scale * c], color="red", linewidth=2,
-            label="threshold")
-    ax.annotate("", xy=(cfg.runway_x + 0.2 * scale * c, cfg.runway_y + 0.2 * scale * n),
-                xytext=(cfg.runway_x - 0.12 * scale * c, cfg.runway_y - 0.12 * scale * n),
-                arrowprops={"arrowstyle": "->", "color": "red", "linewidth": 1.5})
-
-
-def plot_plans(ax: Any, plans: list[Plan], states: list[StateSample]) -> None:
-    """The aircraft track and every plan in force (the latest bold)."""
-    shown = [p for p in plans if p.ok and len(p.x)]
-    for i, p in enumerate(shown):
-        last = i == len(shown) - 1
-        ax.plot(p.x, p.y, color="tab:blue", alpha=0.9 if last else 0.25, linewidth=1.6 if last else 0.8,
-                label="plan (latest)" if last else ("plans" if i == 0 else None))
-    if states:
-        ax.plot([s.x for s in states], [s.y for s in states], color="black", linewidth=1.2, label="track")
-        ax.plot(states[0].x, states[0].y, "o", color="black", markersize=4)
-
-
 def replay_report(rec: Record, cfg: Any, path: str | Path, title: str) -> None:
     """PNG: track and plans over the runway (ENU), and bank command vs time."""
     bank = []
@@ -894,40 +642,6 @@ def replay_report(rec: Record, cfg: Any, path: str | Path, title: str) -> None:
         t = np.array([c[0] for c in rec.commands])
         bank.append(("bank command", t - t[0], np.array([c[1] for c in rec.commands]), {"color": "tab:orange"}))
     flight_figure(path, cfg, rec.states, rec.plans, title, bank, "bank command")
-
-
-BankLine = tuple[str, np.ndarray, np.ndarray, dict[str, Any]]
-"""(label, time [s], bank [rad], matplotlib line options) of one bank-angle series."""
-
-
-def flight_figure(path: str | Path, cfg: Any, states: list[StateSample], plans: list[Plan],  # noqa: ANN401
-                  title: str, bank: list[BankLine], bank_title: str) -> None:
-    """PNG of a flight: track and plans over the runway (ENU, left), bank angles vs time (right)."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, (ax, bx) = plt.subplots(1, 2, figsize=(13, 5.5), gridspec_kw={"width_ratios": [1.2, 1]})
-    xs = [s.x for s in states] + [cfg.runway_x]
-    ys = [s.y for s in states] + [cfg.runway_y]
-    plot_plans(ax, plans, states)
-    draw_runway(ax, cfg, max(max(xs) - min(xs), max(ys) - min(ys), 500.0))
-    ax.set(xlabel="east [m]", ylabel="north [m]", title=title, aspect="equal")
-    ax.grid(True, alpha=0.3)
-    ax.legend(loc="best", fontsize=8)
-    for label, t, phi, style in bank:
-        bx.plot(t, np.degrees(phi), label=label, **style)
-    limit = math.degrees(cfg.max_bank)
-    bx.axhline(limit, color="red", linestyle="--", linewidth=0.8, label="limits.max_bank")
-    bx.axhline(-limit, color="red", linestyle="--", linewidth=0.8)
-    bx.set(xlabel="time [s]", ylabel="bank [deg] (right wing down +)", title=bank_title)
-    bx.grid(True, alpha=0.3)
-    bx.legend(loc="best", fontsize=8)
-    fig.tight_layout()
-    Path(path).parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
 
 
 if __name__ == "__main__":

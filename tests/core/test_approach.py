@@ -30,8 +30,6 @@ import math
 
 import numpy as np
 import pytest
-from homotopy_core.discretisation import residual
-from homotopy_core.layout import PSI, split
 from scipy.integrate import simpson, solve_bvp
 
 from homotopy_core import (
@@ -47,6 +45,8 @@ from homotopy_core import (
     straight_line_guess,
     turn_branches,
 )
+from homotopy_core.discretisation import residual
+from homotopy_core.layout import PSI, split
 
 X0, Y0 = -1.0, -0.5
 PSI_RIGHT = 3.0 * math.pi / 4.0

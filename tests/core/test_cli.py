@@ -11,12 +11,12 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from homotopy_core.cli import _angle, main
-from homotopy_core.launch import linear_tangent_optimum
-from homotopy_core.problem import MIN_NODES
 from matplotlib.image import imread
 
 import homotopy_core
+from homotopy_core.cli import _angle, main
+from homotopy_core.launch import linear_tangent_optimum
+from homotopy_core.problem import MIN_NODES
 
 SEED_FIG1 = ["approach", "--x0", "-1", "--y0", "-0.5", "--psi0", "3pi/4", "--rf", "2"]
 MIN_PNG_BYTES = 20_000

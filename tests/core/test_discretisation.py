@@ -17,13 +17,13 @@ import math
 import numpy as np
 import pytest
 import scipy.sparse.linalg as spla
+
+from homotopy_core import _kernels, _linear
 from homotopy_core.costate import costate_columns, estimate_costates
 from homotopy_core.discretisation import StructuredSolver, jacobian, residual, trapezoid_weights
 from homotopy_core.homotopy import SingularSystemError
 from homotopy_core.layout import KAPPA, LAM1, LAM2, N_GLOBAL, NODE_VARS, PSI, X, Y, n_equations, n_unknowns, split
 from homotopy_core.problem import ApproachProblem
-
-from homotopy_core import _kernels, _linear
 
 NODES = (4, 7, 25, 100)
 

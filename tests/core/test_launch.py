@@ -16,6 +16,9 @@ from dataclasses import dataclass
 import numpy as np
 import pytest
 import scipy.integrate
+from hypothesis import assume, given, settings
+from hypothesis import strategies as st
+
 from homotopy_core.direct import FOLD_GAP_TOL, DirectOptions, solve_direct
 from homotopy_core.launch import (
     ALTITUDE,
@@ -24,8 +27,6 @@ from homotopy_core.launch import (
     solve_launch,
 )
 from homotopy_core.result import SolveStatus
-from hypothesis import assume, given, settings
-from hypothesis import strategies as st
 
 FD_STEP = 1e-7
 C_STAR, J_STAR = linear_tangent_optimum()

@@ -14,8 +14,6 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from homotopy_core.discretisation import residual
-from homotopy_core.layout import KAPPA, LAM1, LAM2, PSI, X, Y, n_unknowns, split
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
@@ -26,6 +24,8 @@ from homotopy_core import (
     linear_solve_count,
     solve_approach,
 )
+from homotopy_core.discretisation import residual
+from homotopy_core.layout import KAPPA, LAM1, LAM2, PSI, X, Y, n_unknowns, split
 
 FIXED_SOLVES = linear_solve_count()  # 82 with the defaults
 BC_TOL = 1e-8

@@ -19,8 +19,9 @@ import uuid
 import pytest
 
 sys.path.insert(0, os.path.dirname(__file__))  # ros_helpers, whatever pytest's import mode
-from homotopy_guidance.processes import TEST_DOMAINS, isolate_dds
 from ros_helpers import RosProcess, RosTestNode
+
+from homotopy_guidance.processes import TEST_DOMAINS, isolate_dds
 
 DDS_ISOLATION = isolate_dds(TEST_DOMAINS)
 

@@ -7,8 +7,9 @@ import math
 
 import pytest
 from geometry_msgs.msg import Quaternion, Vector3
-from homotopy_guidance.conversions import odometry_to_sample, rotate
 from nav_msgs.msg import Odometry
+
+from homotopy_guidance.conversions import odometry_to_sample, rotate
 
 
 def odometry(yaw: float, roll: float, body_velocity: tuple[float, float, float]) -> Odometry:

@@ -1,4 +1,4 @@
-"""The guidance state machine (homotopy_guidance.planner.Guidance, no ROS): what a clock that
+"""The guidance state machine (homotopy_guidance.guidance.Guidance, no ROS): what a clock that
 jumps back and a runway changed in flight do to the input watchdog and the plan in force."""
 
 from __future__ import annotations
@@ -6,7 +6,9 @@ from __future__ import annotations
 import dataclasses
 import math
 
-from homotopy_guidance.planner import Guidance, GuidanceConfig, Planner, StateSample, Status
+from homotopy_guidance.config import GuidanceConfig
+from homotopy_guidance.guidance import Guidance
+from homotopy_guidance.planner import Planner, StateSample, Status
 
 TIMEOUT = 1.0
 

@@ -12,6 +12,8 @@ import pytest
 from homotopy_guidance_msgs.msg import AircraftState, ApproachPath, BankCommand
 from homotopy_guidance_msgs.srv import PlanApproach
 
+from homotopy_guidance.planner import Status
+
 PEER = Path(__file__).parent / "peers" / "interface_echo.py"
 
 
@@ -61,13 +63,20 @@ def fields(msg) -> dict:
     return out
 
 
-def test_constants():
-    assert [ApproachPath.STATUS_OK, ApproachPath.STATUS_NOT_CONVERGED,
-            ApproachPath.STATUS_INFEASIBLE, ApproachPath.STATUS_INVALID_INPUT,
-            ApproachPath.STATUS_STALE, ApproachPath.STATUS_NO_PLAN] == [0, 1, 2, 3, 4, 5]
-    for name in ("STATUS_OK", "STATUS_NOT_CONVERGED", "STATUS_INFEASIBLE",
-                 "STATUS_INVALID_INPUT", "STATUS_STALE", "STATUS_NO_PLAN"):
-        assert getattr(BankCommand, name) == getattr(ApproachPath, name)
+def status_constants(msg_type) -> dict[str, int]:
+    """The STATUS_* constants of a message class, by name without the prefix."""
+    return {name.removeprefix("STATUS_"): getattr(msg_type, name) for name in dir(msg_type)
+            if name.startswith("STATUS_")}
+
+
+def test_status_constants_of_both_messages_and_the_planner_agree():
+    """BankCommand copies ApproachPath's STATUS block and planner.Status mirrors both: names and values."""
+    planner = {s.name: s.value for s in Status}
+    assert status_constants(ApproachPath) == status_constants(BankCommand) == planner
+    assert len(planner) == 6
+
+
+def test_turn_constants():
     assert (ApproachPath.TURN_RIGHT, ApproachPath.TURN_STRAIGHT, ApproachPath.TURN_LEFT) == (-1, 0, 1)
     req = PlanApproach.Request
     assert (req.TURN_AUTO, req.TURN_LEFT, req.TURN_RIGHT) == (0, 1, -1)

@@ -25,10 +25,13 @@ from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
 from rcl_interfaces.srv import GetParameters, SetParameters, SetParametersAtomically
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from ros_helpers import RosProcess, RosTestNode
 
-LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+from homotopy_guidance.config import settings_from
+from homotopy_guidance.frames import RunwayFrame
+from homotopy_guidance.qos import qos_profile_latched
+
+LATCHED = qos_profile_latched()
 RUNWAY_X, RUNWAY_Y, RUNWAY_COURSE, ELEVATION = 1000.0, -500.0, 0.5, 100.0
 GLIDE_RATIO = 10.0
 MAX_BANK, MAX_ROLL_RATE = math.radians(30.0), math.radians(10.0)
@@ -52,10 +55,13 @@ def ros_args(params: dict, *extra: str) -> list[str]:
     return args
 
 
+RUNWAY = RunwayFrame(RUNWAY_X, RUNWAY_Y, RUNWAY_COURSE)
+
+
 def to_enu(xr: float, yr: float, psi_r: float) -> tuple[float, float, float]:
-    """Runway frame (threshold at the origin, landing along +x) -> ENU (x, y, heading)."""
-    c, n = math.cos(RUNWAY_COURSE), math.sin(RUNWAY_COURSE)
-    return RUNWAY_X + c * xr - n * yr, RUNWAY_Y + n * xr + c * yr, psi_r + RUNWAY_COURSE
+    """Runway frame (threshold at the origin, landing along +x) -> ENU (x, y, heading; not wrapped)."""
+    x, y = RUNWAY.to_enu(xr, yr)
+    return float(x), float(y), psi_r + RUNWAY_COURSE
 
 
 def seconds(stamp) -> float:
@@ -415,8 +421,8 @@ REJECTED_SETS = {
     "nan": ([("runway.x", math.nan)], "out of range"),
     "wrong type (string for double)": ([("runway.x", "far")], "Wrong parameter type"),
     "wrong type (double for integer)": ([("solver.steps", 2.5)], "Wrong parameter type"),
-    "unknown turn": ([("turn", "sideways")], "turn must be one of"),
-    "unknown downrange mode": ([("downrange.mode", "ballistic")], "downrange.mode must be one of"),
+    "unknown turn": ([("turn", "sideways")], "turn = 'sideways' is not one of"),
+    "unknown downrange mode": ([("downrange.mode", "ballistic")], "downrange.mode = 'ballistic' is not one of"),
     "empty frame": ([("frame_id", "")], "frame_id"),
     "inconsistent timeout and rate": ([("input_timeout", 0.05)], "two command periods"),
     "configure-time only while active": ([("solver.nodes", 200)], "only be changed while unconfigured"),
@@ -510,6 +516,25 @@ def outputs(probe: Probe) -> tuple[int, int, int, int]:
     return len(probe.paths), len(probe.nav_paths), len(probe.commands), len(probe.diagnostics)
 
 
+def test_runway_by_latitude_and_longitude(spawn_ros, ros_node):
+    """The threshold as WGS-84 latitude/longitude and a true heading, in frame_id's tangent plane."""
+    geodetic = {"runway.latitude": 47.46, "runway.longitude": 8.55, "runway.heading_deg": 280.0,
+                "frame_origin.latitude": 47.45, "frame_origin.longitude": 8.50}
+    local = ("runway.x", "runway.y", "runway.course")
+    params = {**{k: v for k, v in NODE_ARGS.items() if k not in local}, **geodetic}
+    runway = settings_from(params).guidance.threshold
+    process = spawn_ros("homotopy_guidance_node", *ros_args(params, "-r", "__ns:=/geo"))
+    probe = Probe(ros_node, process, ns="/geo")
+    x, y = runway.to_enu(0.0, 4000.0)
+    heading = float(runway.heading_to_enu(math.pi))
+    t0 = probe.now()
+    plan = probe.drive(lambda t: state_msg(t, LEFT_BASE, x=float(x), y=float(y), heading=heading),
+                       lambda: probe.plan_after(t0, OK), "an OK plan to the geodetic runway")
+    assert math.hypot(plan.x[-1] - runway.x, plan.y[-1] - runway.y) < 1.0
+    assert abs(math.remainder(plan.heading[-1] - runway.course, 2 * math.pi)) < 1e-3
+    assert 3700.0 < runway.x < 3800.0 and 1100.0 < runway.y < 1120.0  # 3.8 km east, 1.1 km north of the origin
+
+
 def publisher_count(probe: Probe, topic: str) -> int:
     return probe.helper.node.count_publishers(f"{probe.ns}/{topic}")
 
@@ -522,7 +547,7 @@ def test_lifecycle_transitions_through_the_services(spawn_ros, ros_node):
     assert lc.state() == "unconfigured"
     assert not lc.trigger(Transition.TRANSITION_CONFIGURE)
     assert lc.state() == "unconfigured"
-    assert "configure failed: turn must be one of" in process.output()
+    assert "configure failed: turn = 'sideways' is not one of auto, left, right" in process.output()
     assert publisher_count(probe, "bank_command") == 0
     client = probe.helper.node.create_client(SetParameters, f"{probe.node_name}/set_parameters")
     result = probe.call(client, SetParameters.Request(parameters=[parameter("turn", "auto")])).results[0]

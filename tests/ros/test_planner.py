@@ -1,7 +1,7 @@
 """The planner's warm starts (homotopy_guidance.planner, no ROS): which branch is continued, and
 what happens when continuing it fails.
 
-A replan solves both 2 pi branches of the heading (a right and a left turn onto the runway).
+A replan solves both 2 pi branches of the heading (a right and a left turn onto the threshold).
 The branch that continues the plan in force is the one within pi of the heading the
 re-gridded plan starts with (homotopy_core.guess_heading): it starts from that plan; if it
 does not converge from there it is solved again from the straight line. The closed-loop
@@ -16,16 +16,17 @@ import math
 from pathlib import Path
 
 import numpy as np
-from homotopy_guidance.planner import Plan, Planner, StateSample, downrange_for, initial_curvature, to_runway
 
 import homotopy_core as hc
-from homotopy_guidance import replay
+from homotopy_guidance.config import settings_from
+from homotopy_guidance.params import load_params_file
+from homotopy_guidance.planner import Plan, Planner, StateSample, downrange_for, initial_curvature
 
 SCENARIOS = Path(__file__).resolve().parents[2] / "homotopy_guidance" / "homotopy_guidance" / "scenarios"
 
 
 def planner_of(name: str) -> Planner:
-    return Planner(replay.settings_from(replay.params_from_file(SCENARIOS / f"{name}.yaml")).guidance)
+    return Planner(settings_from(load_params_file(SCENARIOS / f"{name}.yaml")).guidance)
 
 
 def state_on(plan: Plan, i: int, stamp: float) -> StateSample:
@@ -42,7 +43,7 @@ def test_the_branch_through_zero_heading_continues_the_plan_in_force():
     planner = planner_of("downwind_right")
     first = planner.plan(StateSample(0.0, "map", -2000.0, -1000.0, 500.0, math.radians(-135.0), 60.0))
     assert first.ok
-    psi = np.array([to_runway(state_on(first, i, 0.0), planner.cfg)[2] for i in range(len(first.x))])
+    psi = np.array([planner.cfg.threshold.heading_to_runway(first.heading[i]) for i in range(len(first.x))])
     crossing = int(np.flatnonzero((psi[:-1] > 0.0) & (psi[1:] <= 0.0))[0])
     before = planner.plan(state_on(first, crossing - 2, 20.0), first)
     assert before.ok and before.result.psi0 > 0.0, before.message
@@ -72,7 +73,8 @@ def test_a_warm_start_that_fails_is_retried_from_the_straight_line():
 
 def nondimensional(planner: Planner, s: StateSample, previous: Plan) -> tuple[hc.ApproachProblem, float, float]:
     """The left-branch problem the planner solves for ``s`` (as Planner.plan builds it)."""
-    xr, yr, psi_r = to_runway(s, planner.cfg)
+    xr, yr = planner.cfg.threshold.to_runway(s.x, s.y)
+    psi_r = planner.cfg.threshold.heading_to_runway(s.heading)
     dist = math.hypot(xr, yr)
     rf = downrange_for(s, planner.cfg, previous) / dist
     kappa0 = initial_curvature(s, planner.cfg) * dist

@@ -37,22 +37,23 @@ from lifecycle_msgs.srv import ChangeState, GetState
 from nav_msgs.msg import Odometry
 from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
 from rcl_interfaces.srv import GetParameters, SetParameters, SetParametersAtomically
-from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from ros_helpers import RosProcess, RosTestNode
 
 REPO = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(REPO / "bench"))
 import soak  # noqa: E402 -- bench/soak.py: the long soak; its Driver runs the short one here
-from homotopy_guidance.conversions import odometry_to_sample  # noqa: E402
-from homotopy_guidance.planner import GuidanceConfig, Planner, StateSample, Status  # noqa: E402
 
-P = soak.PARAMS
-RUNWAY_X, RUNWAY_Y = float(P["runway"]["x"]), float(P["runway"]["y"])
-RUNWAY_COURSE, ELEVATION = float(P["runway"]["course"]), float(P["runway"]["elevation"])
-ENVELOPE = float(P["envelope"]["radius"])
-INPUT_TIMEOUT, COMMAND_RATE = float(P["input_timeout"]), float(P["command_rate"])
+from homotopy_guidance.config import GuidanceConfig  # noqa: E402
+from homotopy_guidance.conversions import odometry_to_sample  # noqa: E402
+from homotopy_guidance.params import PARAMS  # noqa: E402
+from homotopy_guidance.planner import Planner, StateSample, Status  # noqa: E402
+from homotopy_guidance.qos import qos_profile_latched  # noqa: E402
+
+CFG = soak.CFG
+RUNWAY_X, RUNWAY_Y, RUNWAY_COURSE = CFG.threshold.x, CFG.threshold.y, CFG.threshold.course
+ELEVATION, ENVELOPE = CFG.runway_elevation, CFG.envelope_radius
+INPUT_TIMEOUT, COMMAND_RATE = soak.SETTINGS.input_timeout, soak.COMMAND_RATE
 MAX_BANK, MAX_ROLL_RATE, GLIDE_RATIO = soak.MAX_BANK, soak.MAX_ROLL_RATE, soak.GLIDE_RATIO
-NODE_ARGS = soak.NODE_ARGS
 NODE_NAME = "/homotopy_guidance"
 OK, NOT_CONVERGED, INFEASIBLE, INVALID_INPUT, STALE, NO_PLAN = range(6)
 LEFT_BASE = soak.LEFT_BASE
@@ -66,11 +67,6 @@ VALID = (LEFT_BASE, RIGHT_BASE, STRAIGHT_IN, CROSSING)
 HOSTILE = (math.nan, math.inf, -math.inf, 1e300, -1e300, 5e-324, -5e-324, 0.0, -0.0, 1e154, 1e-300)
 """Values put in float fields: NaN, infinities, huge (1e154: its square overflows in the bank conversion), denormal."""
 SEED = 20261214
-
-
-def latched_qos() -> QoSProfile:
-    """The QoS of approach_path (reliable, transient local: a late subscriber gets the plan)."""
-    return QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
 
 def seconds(stamp) -> float:
@@ -113,7 +109,7 @@ class Probe:
     def __init__(self, helper: RosTestNode, process: RosProcess, ns: str = "") -> None:
         self.helper, self.process, self.ns, node = helper, process, ns, helper.node
         self.name = f"{ns}{NODE_NAME}"
-        self.paths: list[ApproachPath] = helper.collect(ApproachPath, f"{ns}/approach_path", latched_qos())
+        self.paths: list[ApproachPath] = helper.collect(ApproachPath, f"{ns}/approach_path", qos_profile_latched())
         self.commands: list[BankCommand] = helper.collect(BankCommand, f"{ns}/bank_command", 100)
         self.diagnostics: list[dict] = []
         self.rejections = -1
@@ -186,8 +182,9 @@ def probe(ros_env, tmp_path_factory, rclpy_context):
     from rclpy.executors import SingleThreadedExecutor
     from rclpy.node import Node
 
-    log = tmp_path_factory.mktemp("reliability") / "homotopy_guidance_node.log"
-    process = RosProcess("homotopy_guidance_node", NODE_ARGS, ros_env, log)
+    directory = tmp_path_factory.mktemp("reliability")
+    process = RosProcess("homotopy_guidance_node", soak.node_args(soak.node_params(directory)), ros_env,
+                         directory / "homotopy_guidance_node.log")
     node = Node(f"test_rel_{uuid.uuid4().hex[:8]}", context=rclpy_context)
     executor = SingleThreadedExecutor(context=rclpy_context)
     p = Probe(RosTestNode(node, executor), process)
@@ -574,19 +571,14 @@ def test_fuzzed_inputs_never_produce_an_invalid_command(probe):
 
 # --- parameter fuzzing -------------------------------------------------------------------
 
-RANGES = {  # name: (low, high, type) of the declared ranges (node.PARAMS)
-    "runway.x": (-1e7, 1e7, float), "runway.y": (-1e7, 1e7, float),
-    "runway.course": (-2 * math.pi, 2 * math.pi, float), "runway.elevation": (-1000.0, 10000.0, float),
-    "downrange.length": (1.0, 500000.0, float), "glide_ratio": (1.0, 100.0, float),
-    "limits.max_bank": (0.01, 1.39, float), "limits.max_roll_rate": (0.001, 3.0, float),
-    "solver.steps": (1, 1000, int), "replan_period": (0.01, 600.0, float),
-    "input_timeout": (0.01, 600.0, float), "airspeed": (0.0, 400.0, float),
-    "envelope.radius": (10.0, 1e7, float), "replan_deviation": (0.1, 1e5, float),
+RANGES = {  # name: (low, high, type) of the declared ranges of the live numeric parameters (the schema)
+    p.name: (p.low, p.high, float if p.type_name == "double" else int)
+    for p in PARAMS if p.low is not None and p.live and not p.optional
 }
-STRINGS = ("turn", "downrange.mode", "frame_id")
+STRINGS = tuple(p.name for p in PARAMS if p.type_name == "string" and p.choices) + ("frame_id",)
 FROZEN_VALID = (("solver.nodes", 60), ("command_rate", 10.0), ("frame_id", "odom"))
 VALID_CHANGES = (("turn", "left"), ("limits.max_bank", 0.4), ("replan_period", 2.0), ("solver.steps", 10))
-ALL_NAMES = sorted(set(RANGES) | set(STRINGS) | {"solver.nodes", "command_rate", "autostart"})
+ALL_NAMES = sorted(p.name for p in PARAMS)
 PARAM_SETS = 80
 
 
@@ -629,12 +621,12 @@ def parameter_values(probe: Probe, names: list[str]) -> list:
     client = probe.helper.node.create_client(GetParameters, f"{NODE_NAME}/get_parameters")
     values = probe.helper.call(client, GetParameters.Request(names=names), processes=[probe.process]).values
     probe.helper.node.destroy_client(client)
-    return [(v.type, v.bool_value, v.integer_value, v.double_value, v.string_value) for v in values]
+    return [(v.type, v.bool_value, v.integer_value, repr(v.double_value), v.string_value) for v in values]  # nan == nan
 
 
 def latched_now(probe: Probe) -> ApproachPath:
     """What a new subscriber to approach_path receives now."""
-    got = probe.helper.collect(ApproachPath, "approach_path", latched_qos())
+    got = probe.helper.collect(ApproachPath, "approach_path", qos_profile_latched())
     return probe.wait(lambda: got and got[-1], "the latched approach_path")
 
 
@@ -695,7 +687,7 @@ def node_config(**changes) -> GuidanceConfig:
     fields = dict(
         runway_x=RUNWAY_X, runway_y=RUNWAY_Y, runway_course=RUNWAY_COURSE, runway_elevation=ELEVATION,
         downrange_mode="glide", glide_ratio=GLIDE_RATIO, max_bank=MAX_BANK, max_roll_rate=MAX_ROLL_RATE,
-        nodes=int(P["solver"]["nodes"]), steps=int(P["solver"]["steps"]), envelope_radius=ENVELOPE)
+        nodes=CFG.nodes, steps=CFG.steps, envelope_radius=ENVELOPE)
     return GuidanceConfig(**{**fields, **changes})
 
 
@@ -768,8 +760,8 @@ def steps_one_fault(probe: Probe, in_force: ApproachPath) -> int:
         assert r.successful, r.reason
         status = assert_fault_reported(probe, FIG1, in_force)
     finally:
-        probe.helper.call(client, SetParameters.Request(parameters=[parameter("solver.steps", int(
-            P["solver"]["steps"]))]), processes=[probe.process])
+        probe.helper.call(client, SetParameters.Request(parameters=[parameter("solver.steps", CFG.steps)]),
+                          processes=[probe.process])
     assert_ends_at_threshold(probe.settle(FIG1))
     return status
 
@@ -852,10 +844,11 @@ def cycle(probe: Probe, client, plan: bool) -> None:
             assert_ends_at_threshold(probe.settle(LEFT_BASE))
 
 
-def test_lifecycle_cycles_do_not_leak(spawn_ros, ros_node):
+def test_lifecycle_cycles_do_not_leak(spawn_ros, ros_node, tmp_path):
     """WARM_UP_CYCLES + CYCLES cycles via ~/change_state; Threads, fds, VmRSS from /proc bounded."""
     t_start = time.monotonic()
-    process = spawn_ros("homotopy_guidance_node", *soak.node_args("/lc"), "-p", "autostart:=false")
+    process = spawn_ros("homotopy_guidance_node", *soak.node_args(soak.node_params(tmp_path), "/lc"), "-p",
+                        "autostart:=false")
     p = Probe(ros_node, process, ns="/lc")
     client = ros_node.node.create_client(ChangeState, f"{p.name}/change_state")
     assert p.lifecycle_state() == "unconfigured"
@@ -890,10 +883,10 @@ SOAK_MAX_GAP = 0.5
 or more (measured: 0-2 %, gaps <= 0.1 s; before the executor fix 3-30 % and gaps up to 2.5 s)."""
 
 
-def test_short_soak(spawn_ros, ros_node):
+def test_short_soak(spawn_ros, ros_node, tmp_path):
     """SOAK_MESSAGES states along the plan at SOAK_RATE: RSS growth and missed command periods bounded."""
     t_start = time.monotonic()
-    process = spawn_ros("homotopy_guidance_node", *soak.node_args("/soak"))
+    process = spawn_ros("homotopy_guidance_node", *soak.node_args(soak.node_params(tmp_path), "/soak"))
     driver = soak.Driver(ros_node.node, ros_node.executor, process.pid, namespace="/soak")
     flight = soak.Flight(soak.first_plan(ros_node.node, ros_node.executor, driver))
     result = driver.run(flight, SOAK_RATE, SOAK_MESSAGES)

@@ -15,17 +15,19 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from homotopy_guidance.planner import state_reason
-from homotopy_guidance.processes import stop_process_group
 
 from homotopy_guidance import bags, replay
+from homotopy_guidance.config import settings_from
+from homotopy_guidance.conversions import PATH_ARRAYS
+from homotopy_guidance.params import load_params_file, write_params_file
+from homotopy_guidance.planner import state_reason
+from homotopy_guidance.processes import node_remaps, stop_process_group, unique_namespace
 
 REPO = Path(__file__).resolve().parents[2]
 FIXTURES = REPO / "tests" / "fixtures" / "bags"
 SCENARIOS = REPO / "homotopy_guidance" / "homotopy_guidance" / "scenarios"
 NAMES = sorted(p.stem for p in SCENARIOS.glob("*.yaml"))
 TOPICS = ("approach_path", "bank_command", "/diagnostics")
-ARRAYS = ("arc_length", "x", "y", "heading", "curvature", "curvature_rate", "bank_angle")
 
 
 def params(name: str) -> str:
@@ -64,7 +66,7 @@ def test_offline_replay_summary_output_and_report(name, tmp_path, capsys):
     s = json.loads(stdout)
     assert s["mode"] == "offline" and s["topic"] == "aircraft_state" and s["storage"] == "mcap"
     samples = bags.read_states(FIXTURES / name)
-    cfg = replay.settings_from(replay.params_from_file(params(name))).guidance
+    cfg = settings_from(load_params_file(params(name))).guidance
     assert s["messages"] == len(samples)
     # the guidance's own rules (e.g. the last sample may be "at the threshold", within 1 m)
     assert s["rejected"] == sum(bool(state_reason(x, cfg)) for _, x in samples) <= 1
@@ -141,7 +143,7 @@ def test_live_plans_are_the_offline_plans(name, live_runs, tmp_path, capsys):
     assert len(live) == len(off) == summary["plans"]
     assert replay.plans_equal(live, off, tol=1e-9) == ""
     for a, b in zip(live, off, strict=True):
-        for field in ARRAYS:
+        for field in PATH_ARRAYS:
             np.testing.assert_allclose(getattr(a, field), getattr(b, field), rtol=0, atol=1e-9)
     counts = {t: len(bags.read_topic(live_out, t)) for t in TOPICS}
     assert counts["bank_command"] > 0 and counts["/diagnostics"] >= len(live)
@@ -284,10 +286,10 @@ def test_running_node_and_odometry_input(tmp_path, capsys, spawn_ros, ros_env):
     on ``odom``; its plans are again those of the offline replay of the same bag."""
     odom, live_out, off_out = tmp_path / "odom", tmp_path / "live", tmp_path / "offline"
     odometry_bag(FIXTURES / "tight", odom)
-    node_params = replay.node_params_file(replay.params_from_file(params("tight")), tmp_path / "node.yaml")
-    namespace = replay.unique_namespace("test_replay")  # other test runs may share this DDS domain
+    node_params = write_params_file(load_params_file(params("tight")), tmp_path / "node.yaml")
+    namespace = unique_namespace("test_replay")  # other test runs may share this DDS domain
     node = spawn_ros("homotopy_guidance_node", "--ros-args", "-p", "use_sim_time:=true", "--params-file",
-                     str(node_params), *replay.node_remaps(namespace))
+                     str(node_params), *node_remaps(namespace))
     exe = shutil.which("homotopy_guidance_replay", path=ros_env.get("PATH"))
     proc = subprocess.run([exe, str(odom), "--no-spawn", "--namespace", namespace, "--params", params("tight"),
                            "--rate", "0", "--json", "--quiet", "--out", str(live_out)], env=ros_env,
@@ -310,10 +312,10 @@ def test_a_node_activated_after_the_first_clock_is_still_replayed(tmp_path, spaw
     from lifecycle_msgs.srv import ChangeState
     from rosgraph_msgs.msg import Clock
 
-    node_params = replay.node_params_file(replay.params_from_file(params("tight")), tmp_path / "node.yaml")
-    namespace = replay.unique_namespace("test_replay")
+    node_params = write_params_file(load_params_file(params("tight")), tmp_path / "node.yaml")
+    namespace = unique_namespace("test_replay")
     node = spawn_ros("homotopy_guidance_node", "--ros-args", "-p", "use_sim_time:=true", "-p", "autostart:=false",
-                     "--params-file", str(node_params), *replay.node_remaps(namespace))
+                     "--params-file", str(node_params), *node_remaps(namespace))
     change = ros_node.node.create_client(ChangeState, f"{namespace}/homotopy_guidance/change_state")
 
     def transition(t: int) -> None:
@@ -341,11 +343,11 @@ def test_a_node_activated_after_the_first_clock_is_still_replayed(tmp_path, spaw
 def test_a_node_that_plans_differently_is_reported(tmp_path, spawn_ros, ros_env):
     """A running node with another replan period than --params: the lock-step notices (exit 1),
     and the output bag keeps what was recorded."""
-    values = {**replay.params_from_file(params("tight")), "replan_period": 2.0}
-    node_params = replay.node_params_file(values, tmp_path / "node.yaml")
-    namespace = replay.unique_namespace("test_replay")
+    values = {**load_params_file(params("tight")), "replan_period": 2.0}
+    node_params = write_params_file(values, tmp_path / "node.yaml")
+    namespace = unique_namespace("test_replay")
     spawn_ros("homotopy_guidance_node", "--ros-args", "-p", "use_sim_time:=true", "--params-file",
-              str(node_params), *replay.node_remaps(namespace))
+              str(node_params), *node_remaps(namespace))
     exe = shutil.which("homotopy_guidance_replay", path=ros_env.get("PATH"))
     out = tmp_path / "live"
     proc = subprocess.run([exe, str(FIXTURES / "tight"), "--no-spawn", "--namespace", namespace, "--params",

@@ -17,10 +17,14 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from homotopy_core import STANDARD_GRAVITY
 from homotopy_guidance import bags, replay, sim
+from homotopy_guidance.aircraft import Environment, FlightState, InitialState, PointMass, PointMassParameters
+from homotopy_guidance.frames import RunwayFrame
+from homotopy_guidance.scenario import SCENARIO_DIR, load_scenario, scenario_names
 
 SPEED = "8"
-NAMES = sim.scenario_names()
+NAMES = scenario_names()
 
 
 def run_sim(*args: str, env: dict, timeout: float = 300.0) -> subprocess.CompletedProcess:
@@ -30,10 +34,11 @@ def run_sim(*args: str, env: dict, timeout: float = 300.0) -> subprocess.Complet
 
 
 # ------------------------------------------------------------------------------ the model
-def fly_constant(bank: float, seconds: float, model: sim.AircraftModel, start: sim.FlightState) -> sim.FlightState:
-    s = start
+def fly_constant(bank: float, seconds: float, params: PointMassParameters, start: InitialState) -> FlightState:
+    aircraft = PointMass(params)
+    s = aircraft.reset(start, Environment())
     for _ in range(round(seconds / sim.DT)):
-        s = sim.step(s, bank, 0.0, model)
+        s = aircraft.step(bank, 0.0, sim.DT)
     return s
 
 
@@ -41,62 +46,61 @@ def fly_constant(bank: float, seconds: float, model: sim.AircraftModel, start: s
 def test_coordinated_turn_radius_and_rep103_sign(bank_deg):
     """Eq. 3 with L cos(phi) = m g: dpsi/dt = -g tan(phi) / V; right wing down (+) turns clockwise."""
     phi, v = math.radians(bank_deg), 55.0
-    model = sim.AircraftModel(airspeed=v, bank_lag=0.3, max_roll_rate=math.radians(90.0))
-    s = fly_constant(phi, 30.0, model, sim.FlightState(0.0, 0.0, 0.0, 500.0, 0.0, bank=phi))
-    rate = -sim.G * math.tan(phi) / v
+    model = PointMassParameters(airspeed=v, bank_lag=0.3, max_roll_rate=math.radians(90.0))
+    s = fly_constant(phi, 30.0, model, InitialState(0.0, 0.0, 500.0, 0.0, v, bank=phi))
+    rate = -STANDARD_GRAVITY * math.tan(phi) / v
     assert math.isclose(s.heading, rate * 30.0, rel_tol=1e-9)
-    radius = v * v / (sim.G * math.tan(abs(phi)))
+    radius = v * v / (STANDARD_GRAVITY * math.tan(abs(phi)))
     centre = (0.0, radius if phi < 0 else -radius)  # left turn (phi < 0): centre to the left (+y)
     assert math.isclose(math.hypot(s.x - centre[0], s.y - centre[1]), radius, rel_tol=1e-8)
     assert s.z == 500.0
 
 
 def test_glide_descends_at_the_glide_ratio():
-    model = sim.AircraftModel(airspeed=50.0, glide_ratio=12.0)
-    s = fly_constant(0.0, 60.0, model, sim.FlightState(0.0, 0.0, 0.0, 600.0, math.pi / 2))
+    model = PointMassParameters(airspeed=50.0, glide_ratio=12.0)
+    s = fly_constant(0.0, 60.0, model, InitialState(0.0, 0.0, 600.0, math.pi / 2, 50.0))
     assert math.isclose(math.hypot(s.x, s.y) / (600.0 - s.z), 12.0, rel_tol=1e-9)
     assert math.isclose(math.hypot(s.x, s.y, 600.0 - s.z), 50.0 * 60.0, rel_tol=1e-9)
 
 
 def test_bank_lag_and_roll_rate_limit():
-    fast = sim.AircraftModel(airspeed=55.0, bank_lag=0.5, max_roll_rate=math.radians(90.0))
-    s = fly_constant(math.radians(10.0), 0.5, fast, sim.FlightState(0.0, 0.0, 0.0, 0.0, 0.0))
+    fast = PointMassParameters(airspeed=55.0, bank_lag=0.5, max_roll_rate=math.radians(90.0))
+    s = fly_constant(math.radians(10.0), 0.5, fast, InitialState(0.0, 0.0, 0.0, 0.0, 55.0))
     assert math.isclose(s.bank, math.radians(10.0) * (1.0 - math.exp(-1.0)), rel_tol=1e-6)
-    limited = sim.AircraftModel(airspeed=55.0, bank_lag=0.3, max_roll_rate=math.radians(15.0))
-    s = fly_constant(math.radians(30.0), 1.0, limited, sim.FlightState(0.0, 0.0, 0.0, 0.0, 0.0))
+    limited = PointMassParameters(airspeed=55.0, bank_lag=0.3, max_roll_rate=math.radians(15.0))
+    s = fly_constant(math.radians(30.0), 1.0, limited, InitialState(0.0, 0.0, 0.0, 0.0, 55.0))
     assert math.isclose(s.bank, math.radians(15.0), rel_tol=1e-9)
 
 
 def test_threshold_crossing_interpolates():
-    runway = sim.Runway(100.0, 50.0, math.pi / 2)
-    before = sim.FlightState(1.0, 103.0, 40.0, 10.0, math.pi / 2 + 0.02)
-    after = sim.FlightState(1.2, 103.0, 60.0, 8.0, math.pi / 2 + 0.04)
-    c = sim.threshold_crossing(runway, before, after)
+    threshold = RunwayFrame(100.0, 50.0, math.pi / 2)
+    before = FlightState(1.0, 103.0, 40.0, 10.0, math.pi / 2 + 0.02, 50.0, 0.0)
+    after = FlightState(1.2, 103.0, 60.0, 8.0, math.pi / 2 + 0.04, 50.0, 0.0)
+    c = sim.threshold_crossing(threshold, before, after, before.t, after.t)
     assert c is not None
     assert math.isclose(c["t"], 1.1) and math.isclose(c["lateral_error"], -3.0)
     assert math.isclose(c["heading_error"], 0.03) and math.isclose(c["altitude"], 9.0)
-    assert sim.threshold_crossing(runway, after, before) is None
+    assert sim.threshold_crossing(threshold, after, before, after.t, before.t) is None
 
 
 def test_bundled_scenarios_are_valid():
     assert {"downwind_left", "downwind_right", "straight_in", "tight"} <= set(NAMES)
     for name in NAMES:
-        sc = sim.load_scenario(name)
-        settings = replay.settings_from(sc.guidance)
-        assert sc.description and settings.guidance.invalid_reason() == ""
-        assert sc.model().airspeed > 0 and sc.start().t == 0.0
+        sc = load_scenario(name)
+        assert sc.description and sc.settings.invalid_reason() == "" and not sc.warning
+        assert sc.point_mass().airspeed > 0 and sc.initial.airspeed > 0
 
 
 # ------------------------------------------------------------------------------ closed loop
 def check_bar(r: dict, name: str) -> None:
-    sc = sim.load_scenario(name)
-    limit = math.degrees(float(sc.guidance["limits.max_bank"]))
+    sc = load_scenario(name)
+    limit = math.degrees(sc.settings.guidance.max_bank)
     assert r["reached"], r
     assert abs(r["lateral_error_m"]) <= sim.LATERAL_BAR, r
     assert abs(r["heading_error_deg"]) <= sim.HEADING_BAR_DEG, r
     assert r["max_bank_deg"] <= limit and r["max_bank_command_deg"] <= limit, r
     assert math.isclose(r["max_bank_limit_deg"], limit)
-    roll_limit = math.degrees(float(sc.aircraft["max_roll_rate"]))
+    roll_limit = math.degrees(sc.point_mass().max_roll_rate)
     assert 0.0 < r["max_roll_rate_deg_s"] <= roll_limit + 1e-6  # the aircraft's own roll-rate limit
     assert r["meets_bar"] is True
     assert r["replans"] >= 2 and r["plan_statuses"].get("OK", 0) >= 1
@@ -132,7 +136,7 @@ def test_custom_state_record_and_report(tmp_path, ros_env):
     times = np.array([t for t, _ in states]) * 1e-9
     assert np.allclose(np.diff(times), 1.0 / sim.STATE_RATE)
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
-    assert replay.main([str(bag), "--offline", "--quiet", "--params", str(sim.SCENARIO_DIR / "straight_in.yaml")]) == 0
+    assert replay.main([str(bag), "--offline", "--quiet", "--params", str(SCENARIO_DIR / "straight_in.yaml")]) == 0
 
 
 def test_bad_command_lines(ros_env):
@@ -141,4 +145,4 @@ def test_bad_command_lines(ros_env):
     proc = run_sim("--x", "1.0", env=ros_env, timeout=60)
     assert proc.returncode == 2 and "go together" in proc.stderr
     assert "ROS_DOMAIN_ID" in os.environ  # the test run is isolated too (conftest)
-    assert Path(sim.SCENARIO_DIR).is_dir()
+    assert Path(SCENARIO_DIR).is_dir()

@@ -18,11 +18,12 @@ import yaml
 from ros_helpers import resolve_command
 
 from homotopy_guidance import replay, sim
+from homotopy_guidance.scenario import SCENARIO_DIR
 
 REPO = Path(__file__).resolve().parents[2]
 FIXTURES = REPO / "tests" / "fixtures" / "bags"
 BAG = FIXTURES / "tight"
-TIGHT = sim.SCENARIO_DIR / "tight.yaml"
+TIGHT = SCENARIO_DIR / "tight.yaml"
 
 
 def params_file(path: Path, **values) -> Path:
@@ -81,14 +82,23 @@ def test_replay_out_of_range_parameter_is_a_usage_error(tmp_path, capsys):
     check_usage_error(rc, stderr, "homotopy_guidance_replay", "solver.nodes", "range")
 
 
-def test_replay_int_for_a_double_is_fine_and_unknown_names_are_named(tmp_path, capsys):
-    path = params_file(tmp_path / "p.yaml", runway__x=0, runway__cource=1.0, use_sim_time=True)
+def test_replay_int_for_a_double_is_fine_and_foreign_names_are_named(tmp_path, capsys):
+    """An unknown name outside the node's prefixes (e.g. another node's in a shared file) is warned about."""
+    path = params_file(tmp_path / "p.yaml", runway__x=0, other_node_gain=1.0, use_sim_time=True)
     rc, stdout, stderr = replay_offline(capsys, "--params", str(path), "--json")
     assert rc == 0, stderr
     assert json.loads(stdout)["messages"] > 300
     warnings = [line for line in stderr.splitlines() if "unknown parameter" in line]
-    assert len(warnings) == 1 and "runway.cource" in warnings[0] and "runway.course" in warnings[0], stderr
+    assert len(warnings) == 1 and "other_node_gain" in warnings[0], stderr
     assert "use_sim_time" not in stderr and "runway.x" not in stderr
+
+
+def test_replay_typo_under_the_nodes_prefixes_is_a_usage_error(tmp_path, capsys):
+    """runway.heading (meant: runway.course or runway.heading_deg) would leave the course at 0 without a word."""
+    path = params_file(tmp_path / "p.yaml", runway__cource=1.0, runway__heading=1.0)
+    rc, _, stderr = replay_offline(capsys, "--params", str(path))
+    check_usage_error(rc, stderr, "homotopy_guidance_replay", "unknown parameter", "runway.cource",
+                      "did you mean runway.course?", "runway.heading")
 
 
 def test_sim_scenario_with_a_wrongly_typed_parameter_is_a_usage_error(tmp_path, capsys):

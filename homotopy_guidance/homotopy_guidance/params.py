@@ -1,0 +1,317 @@
+"""The node's parameters, each declared once (no ROS import).
+
+Everything that knows a parameter comes from :data:`PARAMS`: the node's rclpy
+``ParameterDescriptor``s (:mod:`homotopy_guidance.node`), the validation of a configuration
+(:mod:`homotopy_guidance.config`), the checks of a params file by the replay and the sim, the
+checks of ``config/guidance.yaml`` and of the scenario files, ``homotopy_guidance_node --help``
+and the parameter table of the docs (``python -m homotopy_guidance.params`` prints it; a test
+compares it with the docs).
+
+The rules (those of ROS 2 parameters): a value has the type of the declared default (an
+integer is accepted for a double, nothing else converts), and lies in the declared range or
+among the declared choices. A name that is no parameter is *unknown*: under one of the node's
+own prefixes (``runway.``, ``limits.``, ...) it can only be a typo, and the node refuses to start
+(exit code 2, with the likely meant name); any other name (e.g. another node's parameter in a
+shared ``/**`` section) gets a warning, and is ignored, as ROS does.
+"""
+
+from __future__ import annotations
+
+import difflib
+import math
+import sys
+from collections.abc import Iterable, Mapping
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+Value = bool | int | float | str
+
+NODE_NAME = "homotopy_guidance"
+ROS_PARAMS = ("use_sim_time",)
+"""Parameters every ROS node has: known, not part of the schema."""
+UNSET = math.nan
+"""Default of an optional double (the geodetic runway): NaN means not given."""
+
+
+class ParamError(ValueError):
+    """A parameter value or set that cannot be used, with the reason for a person."""
+
+
+@dataclass(frozen=True)
+class Param:
+    """One node parameter."""
+
+    name: str
+    """ROS name (dotted)."""
+    default: Value
+    """Default value; its type is the parameter's (bool, int, float = double, str)."""
+    unit: str
+    """SI unit, '-' for a ratio, '' for a non-number."""
+    description: str
+    low: float | None = None
+    high: float | None = None
+    """Closed range of a number (None: any finite value, or NaN for an optional double)."""
+    choices: tuple[str, ...] = ()
+    """Allowed values of a string ('' : any non-empty string)."""
+    field: str = ""
+    """Field of :class:`~homotopy_guidance.config.GuidanceConfig` or, with ``node``,
+    of :class:`~homotopy_guidance.config.Settings` that it fills."""
+    node: bool = False
+    """True: a node-level setting (timers, start-up), not part of the guidance configuration."""
+    live: bool = True
+    """False: can only be changed while the node is unconfigured (cleanup, set, configure)."""
+    read_only: bool = False
+
+    @property
+    def type_name(self) -> str:
+        """ROS parameter type: bool, integer, double or string."""
+        return {bool: "bool", int: "integer", float: "double", str: "string"}[type(self.default)]
+
+    @property
+    def optional(self) -> bool:
+        """An optional double: NaN (its default) means not given."""
+        return isinstance(self.default, float) and math.isnan(self.default)
+
+    def check(self, value: Any) -> str:  # noqa: ANN401 -- any value read from a file or a service
+        """Why ``value`` cannot be this parameter's, or ''."""
+        kinds = {"bool": "a boolean (true or false)", "integer": "an integer", "double": "a number",
+                 "string": "a string"}
+        number = isinstance(value, (int, float)) and not isinstance(value, bool)
+        ok = {"bool": isinstance(value, bool), "integer": number and isinstance(value, int), "double": number,
+              "string": isinstance(value, str)}[self.type_name]
+        if not ok:
+            return f"{self.name} must be {kinds[self.type_name]}, not {value!r} ({type(value).__name__})"
+        if self.choices and value not in self.choices:
+            return f"{self.name} = {value!r} is not one of {', '.join(self.choices)}"
+        if self.type_name == "string" and not value:
+            return f"{self.name} must not be empty"
+        if number and not (self.optional and math.isnan(value)) and not self._in_range(value):
+            return f"{self.name} = {value!r} is out of its range {self.range_text()}"
+        return ""
+
+    def _in_range(self, value: float) -> bool:
+        if self.low is None:
+            return math.isfinite(value)
+        return self.low <= value <= self.high
+
+    def coerce(self, value: Value) -> Value:
+        """A checked value in the parameter's own type (an integer for a double becomes a float)."""
+        return float(value) if self.type_name == "double" else value
+
+    def range_text(self) -> str:
+        """The range or the choices, as the docs print them ('' if none)."""
+        if self.choices:
+            return ", ".join(f"`{c}`" for c in self.choices)
+        if self.low is None:
+            return ""
+        return f"[{self.low:g}, {self.high:g}]"
+
+
+PARAMS: tuple[Param, ...] = (
+    Param("frame_id", "map", "", "ENU frame of the inputs and outputs", field="frame_id", live=False),
+    Param("runway.x", 0.0, "m", "threshold east coordinate in frame_id", -1e7, 1e7, field="runway_x"),
+    Param("runway.y", 0.0, "m", "threshold north coordinate in frame_id", -1e7, 1e7, field="runway_y"),
+    Param("runway.course", 0.0, "rad", "landing direction, ENU yaw (counter-clockwise from east)",
+          -2.0 * math.pi, 2.0 * math.pi, field="runway_course"),
+    Param("runway.elevation", 0.0, "m", "threshold elevation, same datum as the position's z", -1000.0, 10000.0,
+          field="runway_elevation"),
+    Param("runway.latitude", UNSET, "deg", "threshold latitude (WGS-84); with runway.longitude, runway.heading_deg "
+          "and frame_origin.*, instead of runway.x / runway.y / runway.course", -90.0, 90.0,
+          field="runway_latitude"),
+    Param("runway.longitude", UNSET, "deg", "threshold longitude (WGS-84)", -180.0, 180.0, field="runway_longitude"),
+    Param("runway.heading_deg", UNSET, "deg", "landing direction, true heading (clockwise from north)", 0.0, 360.0,
+          field="runway_heading_deg"),
+    Param("frame_origin.latitude", UNSET, "deg", "latitude (WGS-84) of frame_id's origin (its tangent plane)",
+          -90.0, 90.0, field="frame_origin_latitude"),
+    Param("frame_origin.longitude", UNSET, "deg", "longitude (WGS-84) of frame_id's origin", -180.0, 180.0,
+          field="frame_origin_longitude"),
+    Param("downrange.mode", "fixed", "", "fixed: downrange.length for the first plan, then what remains of the "
+          "plan in force; glide: glide_ratio x height above the runway", choices=("fixed", "glide"),
+          field="downrange_mode"),
+    Param("downrange.length", 6000.0, "m", "path length of the first plan in fixed mode", 1.0, 500000.0,
+          field="downrange_length"),
+    Param("glide_ratio", 12.0, "-", "downrange per metre of height above the runway (glide mode)", 1.0, 100.0,
+          field="glide_ratio"),
+    Param("limits.max_bank", math.radians(30.0), "rad", "largest bank angle of a plan and of a command", 0.01, 1.39,
+          field="max_bank"),
+    Param("limits.max_roll_rate", math.radians(10.0), "rad/s", "largest roll rate of a plan and of a command",
+          0.001, 3.0, field="max_roll_rate"),
+    Param("turn", "auto", "", "auto: solve both turn directions, take the lowest-cost plan within the limits",
+          choices=("auto", "left", "right"), field="turn"),
+    Param("solver.nodes", 100, "-", "discretisation nodes N", 4, 2000, field="nodes", live=False),
+    Param("solver.steps", 20, "-", "homotopy steps per solve (fixed work per solve)", 1, 1000, field="steps"),
+    Param("command_rate", 20.0, "Hz", "bank_command rate", 1.0, 500.0, field="command_rate", node=True, live=False),
+    Param("replan_period", 1.0, "s", "replan from the latest state this long after the last plan", 0.01, 600.0,
+          field="replan_period", node=True),
+    Param("input_timeout", 1.0, "s", "input older than this is STALE (wings level); at least 2 / command_rate",
+          0.01, 600.0, field="input_timeout", node=True),
+    Param("airspeed", 0.0, "m/s", "airspeed for the bank conversion; 0 = the measured one", 0.0, 400.0,
+          field="airspeed"),
+    Param("envelope.radius", 50000.0, "m", "largest accepted distance from the threshold", 10.0, 1e7,
+          field="envelope_radius"),
+    Param("replan_deviation", 30.0, "m", "distance from the plan in force that triggers an immediate replan",
+          0.1, 1e5, field="replan_deviation"),
+    Param("autostart", True, "", "configure and activate at start-up", field="autostart", node=True, live=False,
+          read_only=True),
+)
+BY_NAME: dict[str, Param] = {p.name: p for p in PARAMS}
+BY_FIELD: dict[str, Param] = {p.field: p for p in PARAMS}
+PREFIXES = tuple(sorted({p.name.split(".")[0] + "." for p in PARAMS if "." in p.name}))
+"""The node's own name prefixes: an unknown name under one of them is a typo."""
+RUNWAY_LOCAL = ("runway_x", "runway_y", "runway_course")
+RUNWAY_GEODETIC = ("runway_latitude", "runway_longitude", "runway_heading_deg", "frame_origin_latitude",
+                   "frame_origin_longitude")
+"""Config fields of the two ways of giving the threshold (exactly one is allowed)."""
+RUNWAY_BOTH = ("give the runway either as runway.x / runway.y / runway.course or as runway.latitude / "
+               "runway.longitude / runway.heading_deg with frame_origin.latitude / frame_origin.longitude, not both")
+
+
+def default(field: str) -> Value:
+    """Default value of the parameter that fills config field ``field``."""
+    return BY_FIELD[field].default
+
+
+# ------------------------------------------------------------------------------ values
+def unknown(names: Iterable[str]) -> tuple[list[str], list[str]]:
+    """(typos, foreign): unknown names under the node's prefixes and the others, each with the likely meant name."""
+    typos, foreign = [], []
+    for name in sorted(set(names) - set(BY_NAME) - set(ROS_PARAMS)):
+        close = difflib.get_close_matches(name, list(BY_NAME), n=1)
+        text = f"{name} (did you mean {close[0]}?)" if close else name
+        (typos if name.startswith(PREFIXES) else foreign).append(text)
+    return typos, foreign
+
+
+def unknown_problem(names: Iterable[str], source: str) -> tuple[str, str]:
+    """(error, warning) about the unknown names of ``source`` ('' for none); see the module docstring."""
+    typos, foreign = unknown(names)
+    error = f"{source}: unknown parameter name(s): {', '.join(typos)}" if typos else ""
+    warning = f"{source}: unknown parameter name(s), ignored: {', '.join(foreign)}" if foreign else ""
+    return error, warning
+
+
+def check_names_and_values(values: Mapping[str, Any], source: str) -> str:
+    """Every problem of a params file's values at once (typos, types, ranges), raised as one ParamError;
+    returns the warning about foreign unknown names ('' for none)."""
+    error, warning = unknown_problem(values, source)
+    problems = [error] if error else []
+    try:
+        checked(values)
+    except ParamError as err:
+        problems.append(f"{source}: {err}")
+    if problems:
+        raise ParamError("; ".join(problems))
+    return warning
+
+
+def checked(values: Mapping[str, Any]) -> dict[str, Value]:
+    """Every parameter's value: the defaults with the known names of ``values`` on top (types coerced).
+
+    ParamError with every type or range problem; unknown names are left out (see :func:`unknown`).
+    """
+    merged = {p.name: p.default for p in PARAMS}
+    problems = []
+    for name, value in values.items():
+        p = BY_NAME.get(name)
+        if p is None:
+            continue
+        problem = p.check(value)
+        if problem:
+            problems.append(problem)
+        else:
+            merged[name] = p.coerce(value)
+    if problems:
+        raise ParamError(f"invalid parameters: {'; '.join(problems)}")
+    return merged
+
+
+# ------------------------------------------------------------------------------ params files
+def flatten(tree: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
+    """Nested ROS parameter dicts -> dotted names."""
+    flat: dict[str, Any] = {}
+    for key, value in tree.items():
+        name = f"{prefix}{key}"
+        if isinstance(value, Mapping):
+            flat.update(flatten(value, name + "."))
+        else:
+            flat[name] = value
+    return flat
+
+
+def section_values(data: Any) -> dict[str, Any]:  # noqa: ANN401 -- parsed YAML
+    """The node's parameters in a parsed params file: ``/**``, then its own name's section on top."""
+    values: dict[str, Any] = {}
+    for node_name in ("/**", NODE_NAME, f"/{NODE_NAME}"):
+        section = data.get(node_name, {}) if isinstance(data, dict) else {}
+        values.update(flatten(section.get("ros__parameters", {}) if isinstance(section, dict) else {}))
+    return values
+
+
+def load_params_file(path: str | Path) -> dict[str, Any]:
+    """The node's parameter values in a ROS 2 params file (ParamError if unreadable or without any)."""
+    import yaml
+
+    try:
+        data = yaml.safe_load(Path(path).read_text()) or {}
+    except (OSError, yaml.YAMLError) as err:
+        raise ParamError(f"cannot read the params file {path}: {err}") from err
+    values = section_values(data)
+    if not values:
+        raise ParamError(f"{path}: no {NODE_NAME} ros__parameters")
+    return values
+
+
+def write_params_file(values: Mapping[str, Any], path: str | Path) -> Path:
+    """A clean ROS 2 params file for the node: known names only, typed like the schema, under ``/**``.
+
+    ``/**`` applies whatever namespace the node is started in; read-only parameters are left out.
+    """
+    import yaml
+
+    typed = {name: BY_NAME[name].coerce(v) for name, v in values.items() if name in BY_NAME
+             and not BY_NAME[name].read_only}
+    path = Path(path)
+    path.write_text(yaml.safe_dump({"/**": {"ros__parameters": typed}}, sort_keys=True))
+    return path
+
+
+# ------------------------------------------------------------------------------ texts
+def markdown_table() -> str:
+    """The parameter table of the docs."""
+    lines = ["| name | type | default | unit | range | change while configured | meaning |",
+             "| --- | --- | --- | --- | --- | --- | --- |"]
+    for p in PARAMS:
+        live = "read only" if p.read_only else ("yes" if p.live else "no")
+        lines.append(f"| `{p.name}` | {p.type_name} | {_default_text(p)} | {p.unit} | {p.range_text()} | {live} "
+                     f"| {p.description} |")
+    return "\n".join(lines)
+
+
+def _default_text(p: Param) -> str:
+    if p.optional:
+        return "unset (NaN)"
+    if isinstance(p.default, bool):
+        return str(p.default).lower()
+    if isinstance(p.default, str):
+        return f"`{p.default}`"
+    return f"{p.default:.6g}"
+
+
+def _live_text(p: Param) -> str:
+    return " (read only)" if p.read_only else "" if p.live else " (only while unconfigured)"
+
+
+def help_text() -> str:
+    """The parameter list of ``homotopy_guidance_node --help``."""
+    rows = []
+    for p in PARAMS:
+        unit = f" [{p.unit}]" if p.unit and p.unit != "-" else ""
+        rng = f" {p.range_text()}" if p.range_text() else ""
+        rows.append(f"  {p.name} ({p.type_name}, default {_default_text(p).strip('`')}{rng}){unit}\n"
+                    f"      {p.description}{_live_text(p)}")
+    return "\n".join(rows)
+
+
+if __name__ == "__main__":
+    sys.stdout.write(markdown_table() + "\n")
