@@ -13,7 +13,7 @@ import numba
 import numpy as np
 from cases import Case
 
-from homotopy_core import ApproachProblem, _kernels, _linear, linear_solve_count, solve_approach
+from homotopy_core import ApproachProblem, _kernels, _limits, _linear, linear_solve_count, solve_approach
 from homotopy_core.approach import straight_line_guess
 from homotopy_core.costate import estimate_costates
 from homotopy_core.discretisation import residual
@@ -73,13 +73,15 @@ def breakdown(case: Case, nodes: int = 100, rounds: int = 200) -> Breakdown:
     """
     problem, z0, b = _start(case, nodes)
     history = np.empty((0, 2, nodes + 1))
-    start = (problem.kappa0, problem.psi0, problem.x0, problem.y0)
+    bc = np.array([problem.kappa0, problem.psi0, problem.x0, problem.y0])
+    ctl = np.array([20, 2, 20], dtype=np.int64)  # RK4 steps, Newton budget, step budget (no barrier: unused)
     work, out = _linear.workspace(nodes), np.empty_like(z0)
     psi, (lam3, lam4) = np.ascontiguousarray(split(z0, nodes)[0][:, PSI]), split(z0, nodes)[1]
-    count = linear_solve_count()
+    count = linear_solve_count(newton_steps=2)  # the "homotopy" part: tol 0, so every step is taken
     parts: dict[str, Callable[[], object]] = {
         "solve": lambda: solve_approach(case.x0, case.y0, case.psi0, case.rf, nodes=nodes),
-        "homotopy": lambda: _kernels.homotopy_unpacked(z0.copy(), *start, case.rf, 20, 2, history),
+        "homotopy": lambda: _kernels.homotopy_unpacked(z0.copy(), bc, case.rf, _limits.unconstrained(), ctl, 0.0,
+                                                       history),
         "linear_solve": lambda: _repeat_linear_solve(count, psi, lam3, lam4, b, case.rf / nodes, work, out),
         "costate": lambda: estimate_costates(straight_line_guess(problem), problem),
     }
@@ -94,7 +96,7 @@ def breakdown(case: Case, nodes: int = 100, rounds: int = 200) -> Breakdown:
 @numba.njit(nogil=True)
 def _repeat_parts(calls, part, psi, lam3, lam4, b, h, work, out) -> None:  # noqa: ANN001
     """``calls`` times one piece of ``_linear.linear_solve`` (part 0..5), in compiled code."""
-    sweep, trig, ab, rhs, piv = work
+    sweep, trig, ab, rhs, piv, coef = work
     n = psi.shape[0] - 1
     m = n // 2
     q = np.zeros((2, 2, _linear.NC))
@@ -107,8 +109,8 @@ def _repeat_parts(calls, part, psi, lam3, lam4, b, h, work, out) -> None:  # noq
                 trig[0, j] = np.sin(psi[j])
                 trig[1, j] = np.cos(psi[j])
         elif part == 2:
-            _linear._sweep(trig[0], trig[1], lam3, lam4, b, h, True, sweep[0], q[0])
-            _linear._sweep(trig[0], trig[1], lam3, lam4, b, h, False, sweep[1], q[1])
+            _linear._sweep(trig[0], trig[1], lam3, lam4, coef, b, h, True, sweep[0], q[0])
+            _linear._sweep(trig[0], trig[1], lam3, lam4, coef, b, h, False, sweep[1], q[1])
         elif part == 3:
             _linear._matching_system(sweep[0, m], sweep[1, n - m], q, _linear.quadrature_rhs(b, n), a, u)
             _linear._dense_solve(a, u)
@@ -117,7 +119,7 @@ def _repeat_parts(calls, part, psi, lam3, lam4, b, h, work, out) -> None:  # noq
             _linear._combine(sweep[1], n - m, u[2], u[3], u[4], u[5], n, -1, out)
             _linear.recover_xy(trig[0], trig[1], b, h, u[4], u[5], out)
         else:
-            _linear.band_solve(trig[0], trig[1], lam3, lam4, b, h, ab, rhs, piv, out)
+            _linear.band_solve(trig[0], trig[1], lam3, lam4, coef, b, h, ab, rhs, piv, out)
 
 
 KERNEL_PARTS = (

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+from constrained import ConstrainedRun
 from harness import Run
 from machine import NoiseRow
 from profiling import Breakdown
@@ -30,3 +31,5 @@ class Report:
     """CPU seconds per call of the pieces of the compiled kernel (profiling.kernel_parts)."""
     noise: list[NoiseRow] = field(default_factory=list)
     """The fixed loop's own spread at several call lengths (machine.noise_profile)."""
+    constrained: ConstrainedRun | None = None
+    """Constrained planning over the envelope against IPOPT with the same limits (constrained.py)."""

@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from constrained_report import section as constrained_section
 from harness import BLOCKS, Run, Timing, by_solver, find_run, pooled
 from machine import NoiseRow
 from report import Report
@@ -489,8 +490,8 @@ def _intro(report: Report) -> str:
     )
 
 
-def markdown(report: Report, png_name: str) -> str:
-    """The whole report."""
+def markdown(report: Report, png_name: str, constrained_png: str = "") -> str:
+    """The whole report (``constrained_png``: the constrained-planning figure's file name)."""
     solves_all = linear_solves(report.seed) | linear_solves(report.envelope)
     fixed = "one number" if len(solves_all) == 1 else "NOT one number"
     warm = table(["first call", "s"], [[k, f"{v:.3f}"] for k, v in report.warm.items()])
@@ -511,6 +512,8 @@ def markdown(report: Report, png_name: str) -> str:
     if report.node_latency:
         parts.append(f"## Node latency\n\n{report.node_latency}")
     parts.append(f"![time per case and solver, and time vs N]({png_name})")
+    if report.constrained is not None:
+        parts.append(constrained_section(report.constrained, constrained_png))
     return "\n\n".join(parts) + "\n"
 
 

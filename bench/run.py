@@ -21,6 +21,8 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from cases import envelope_cases, seed_cases
+from constrained import run_constrained
+from constrained_report import plot as plot_constrained
 from harness import run_cases
 from machine import baseline_loop, load_text, machine_info, noise_profile
 from plot import plot
@@ -50,6 +52,10 @@ class Config:
     reference_tol: float
     noise_seconds: float
     """Calls per length of the machine's noise profile, in seconds."""
+    constrained_states: int
+    """States of the constrained-planning part (issue 14)."""
+    constrained_compared: int
+    """Of its OK plans, those solved by IPOPT from every start as well."""
 
 
 FULL = Config(
@@ -63,6 +69,8 @@ FULL = Config(
     node_seconds=20.0,
     reference_tol=1e-10,
     noise_seconds=1.0,
+    constrained_states=2000,
+    constrained_compared=100,
 )
 QUICK = Config(
     seed_repeats={"homotopy": 5, "ipopt": 3, "solve_bvp": 1},
@@ -75,6 +83,8 @@ QUICK = Config(
     node_seconds=0.0,
     reference_tol=1e-8,
     noise_seconds=0.05,
+    constrained_states=60,
+    constrained_compared=4,
 )
 
 
@@ -145,10 +155,12 @@ def run(config: Config, command: str) -> Report:
     top, total = cprofile_top(fig1, solves=config.profile_solves)
     kernel = kernel_parts(fig1, calls=20 * config.profile_solves)
     node = node_latency(config.node_seconds) if config.node_seconds else "Not run (--quick)."
+    print(f"constrained planning ({config.constrained_states} states) ...", flush=True)
+    constrained = run_constrained(config.constrained_states, config.constrained_compared)
     machine = machine_info()
     machine["load average (1, 5, 15 min) at start"] = load_start
     machine["load average at end"] = load_text()
-    return Report(command, machine, warm, seed, env, scal, ref, prof, top, total, node, kernel, noise)
+    return Report(command, machine, warm, seed, env, scal, ref, prof, top, total, node, kernel, noise, constrained)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -182,7 +194,10 @@ def write_outputs(report: Report, out: Path) -> str:
     out.parent.mkdir(parents=True, exist_ok=True)
     png = out.with_suffix(".png")
     plot(report, png)
-    text = markdown(report, png.name)
+    constrained_png = out.with_name(f"{out.stem}_constrained.png")
+    if report.constrained is not None:
+        plot_constrained(report.constrained, constrained_png)
+    text = markdown(report, png.name, constrained_png.name)
     out.write_text(text)
     return text
 

@@ -6,6 +6,7 @@ import json
 from pathlib import Path
 
 import numpy as np
+from constrained_report import summary as constrained_summary
 from harness import Run
 from report import Report
 from report_markdown import target_checks
@@ -56,6 +57,7 @@ def to_json(report: Report) -> dict:
         "reference_cost": report.reference.bvp_cost,
         "noise": [{"median_s": r.seconds, "calls": r.calls, "p95": r.p95, "p99": r.p99} for r in report.noise],
         "targets": [{"text": text, "met": ok} for text, ok in target_checks(report)],
+        "constrained": None if report.constrained is None else constrained_summary(report.constrained),
     }
 
 

@@ -1,4 +1,4 @@
-"""The benchmark's speed targets (issue 3): their limits, and verdicts of one run's numbers against them.
+"""The benchmark's targets (issues 3 and 14): their limits, and verdicts of one run's numbers against them.
 
 The verdicts carry every number the report shows next to them; markdown.py only formats
 them. Each verdict's ``met`` is the one place its target is decided.
@@ -20,6 +20,12 @@ TARGET_RATIO = 7.0
 """Least IPOPT median over homotopy median (each seed case, the envelope's per-case median)."""
 TARGET_SPREAD = 1.5
 """Largest p99 / median of a homotopy seed case, each solve against the machine's speed then."""
+TARGET_COVERAGE = 0.995
+"""Least share of the envelope's feasible states with a verified OK plan (issue 14)."""
+TARGET_HOMOTOPY_SHARE = 0.99
+"""Least share of OK plans that are the homotopy's optimum, not the geometric fallback (issue 14)."""
+TARGET_PLAN_P99, TARGET_PLAN_MAX = 3e-3, 6e-3
+"""Largest p99 and max wall time [s] of a plan at N = 100 with the limits active (issue 14)."""
 SPREADS = ("relative_spread", "spread", "baseline_spread", "cpu_spread")
 """Timing's p99 / median variants the spread target reports (the first decides it)."""
 

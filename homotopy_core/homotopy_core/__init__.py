@@ -17,16 +17,29 @@ from .approach import (
     turn_branches,
 )
 from .direct import DirectOptions, DirectResult, solve_direct
+from .dubins import radius_for, shortest_length
+from .geometric import GeometricPath, flyable_path
 from .homotopy import HomotopyOptions
 from .launch import LaunchResult, linear_tangent_optimum, solve_launch
+from .limits import BarrierOptions, Limits
+from .planning import GEOMETRIC_TURN, Candidate, PlanOptions, PlanOutcome, plan, plan_bound, resize, resize_bound
 from .problem import ApproachProblem
 from .result import ApproachResult, SolveStatus
 from .scaling import STANDARD_GRAVITY, Scaling, bank_angle, bank_rate, curvature_from_bank, max_curvature
+from .verify import Verification, verify_path
 
 __all__ = [
     "STANDARD_GRAVITY",
     "ApproachProblem",
     "ApproachResult",
+    "BarrierOptions",
+    "Candidate",
+    "GEOMETRIC_TURN",
+    "GeometricPath",
+    "Limits",
+    "PlanOptions",
+    "PlanOutcome",
+    "Verification",
     "DirectOptions",
     "DirectResult",
     "LaunchResult",
@@ -35,20 +48,28 @@ __all__ = [
     "SolveStatus",
     "TurnPair",
     "bank_angle",
+    "flyable_path",
     "bank_rate",
     "curvature_from_bank",
     "guess_heading",
     "linear_solve_count",
     "linear_tangent_optimum",
     "max_curvature",
+    "plan",
+    "plan_bound",
+    "resize",
+    "resize_bound",
+    "radius_for",
     "regrid_guess",
     "solve",
     "solve_approach",
     "solve_both_turns",
     "solve_direct",
     "solve_launch",
+    "shortest_length",
     "straight_line_guess",
     "turn_branches",
+    "verify_path",
     "warm_up",
 ]
 

@@ -1,8 +1,9 @@
 """Compiled (numba) kernels of the approach solve: residual, costate estimate, continuation.
 
-The whole fixed-cost homotopy (seed Eq. 15: RK4 over alpha, then Newton) runs in one
-compiled call, :func:`homotopy`, so no Python runs between its 4 * steps + newton_steps
-linear solves (:func:`homotopy_core._linear.linear_solve`). Compilation happens once per
+The whole bounded-cost homotopy (seed Eq. 15: RK4 over alpha, then Newton until the
+tolerance) runs in one compiled call, :func:`homotopy`, so no Python runs between its at most
+4 * steps + newton_steps linear solves (:func:`homotopy_core._linear.linear_solve`; with a
+bank barrier, 4 * step_budget + newton_steps). Compilation happens once per
 machine (``cache=True``); :func:`homotopy_core.warm_up` triggers it before the first real
 solve. The kernels release the GIL (``nogil=True``), so a planning thread does not hold up
 the other threads of a ROS node.
@@ -14,28 +15,38 @@ import numba
 import numpy as np
 
 from ._band import band_lu, band_lu_solve, band_rows
-from ._linear import BAND, SINGULAR_BAND, SINGULAR_SCHUR, SOLVED, linear_solve, solve_2x2, workspace
+from ._limits import barrier, fill_coefficients, saturated
+from ._linear import SINGULAR_BAND, SINGULAR_SCHUR, SOLVED, linear_solve, solve_2x2, workspace
 from .layout import KAPPA, LAM1, LAM2, N_BC, N_GLOBAL, NODE_VARS, PSI, X, Y
 
 NON_FINITE = 3
 """Return code of :func:`homotopy` for a non-finite iterate (the others: _linear's codes)."""
+STEP_BUDGET = 4
+"""Return code of :func:`homotopy`: the step control used its budget of RK4 steps before alpha = 1."""
+COSTATE_BAND = 3
+"""Lower and upper bandwidth of the normal equations of the costate estimate."""
+NEWTON_HALVINGS = 12
+"""Halvings of a Newton step that would leave the barrier's domain before giving up (t >= 2**-12)."""
+STEPS, NEWTON, BUDGET = 0, 1, 2
+"""Positions in ``ctl`` (int array): RK4 steps over alpha, Newton budget, RK4 step budget."""
 
 
 @numba.njit(cache=True, nogil=True)
-def residual(z, bc, h, f) -> None:  # noqa: ANN001 (numba signature)
+def residual(z, bc, h, con, f) -> None:  # noqa: ANN001 (numba signature)
     """f(z) of :func:`homotopy_core.discretisation.residual`, compiled, into ``f``.
 
-    ``bc`` = (kappa0, psi0, x0, y0), shape (4,); z shape (6 (N + 1) + 2,), f (6 N + 8,).
+    ``bc`` = (kappa0, psi0, x0, y0), shape (4,); ``con`` the limits (homotopy_core._limits);
+    z shape (6 (N + 1) + 2,), f (6 N + 8,). NaN rows where a curvature leaves the barrier.
     """
     n = (z.shape[0] - N_GLOBAL) // NODE_VARS - 1
     lam3, lam4 = z[-2], z[-1]
     hh = 0.5 * h
     rate = np.empty((2, NODE_VARS))
-    _rates(z, 0, lam3, lam4, rate[0])
+    _rates(z, 0, lam3, lam4, con, rate[0])
     for v in range(N_BC):
         f[v] = z[v] - bc[v]
     for k in range(n):
-        _rates(z, k + 1, lam3, lam4, rate[(k + 1) % 2])
+        _rates(z, k + 1, lam3, lam4, con, rate[(k + 1) % 2])
         o, o1, r = NODE_VARS * k, NODE_VARS * (k + 1), N_BC + NODE_VARS * k
         for v in range(NODE_VARS):
             f[r + v] = z[o1 + v] - z[o + v] - hh * (rate[0, v] + rate[1, v])
@@ -44,15 +55,15 @@ def residual(z, bc, h, f) -> None:  # noqa: ANN001 (numba signature)
 
 
 @numba.njit(cache=True, nogil=True)
-def _rates(z, j, lam3, lam4, out) -> None:  # noqa: ANN001
-    """Right-hand sides of the six node ODEs at node j (discretisation's docstring)."""
+def _rates(z, j, lam3, lam4, con, out) -> None:  # noqa: ANN001
+    """Right-hand sides of the six node ODEs at node j (discretisation's docstring, with the limits)."""
     o = NODE_VARS * j
     s, c = np.sin(z[o + PSI]), np.cos(z[o + PSI])
-    out[KAPPA] = -z[o + LAM1]
+    out[KAPPA] = saturated(z[o + LAM1], con)[0]
     out[PSI] = z[o + KAPPA]
     out[X] = c
     out[Y] = s
-    out[LAM1] = -z[o + LAM2]
+    out[LAM1] = -z[o + LAM2] - barrier(z[o + KAPPA], con)[0]
     out[LAM2] = lam3 * s - lam4 * c
 
 
@@ -88,7 +99,7 @@ def estimate_costates(z, h) -> int:  # noqa: ANN001
         kappa[j] = z[NODE_VARS * j + KAPPA]
     m = 2 * (nodes + 1)
     lam = np.empty(m + N_GLOBAL)
-    ab, rhs, piv = np.empty((m, band_rows(BAND, BAND))), np.empty((m, 3)), np.empty(m, dtype=np.int64)
+    ab, rhs, piv = np.empty((m, band_rows(COSTATE_BAND, COSTATE_BAND))), np.empty((m, 3)), np.empty(m, dtype=np.int64)
     code = costate_least_squares(psi, kappa, h, ab, rhs, piv, lam)
     if code != SOLVED:
         return code
@@ -151,7 +162,7 @@ def costate_least_squares(psi, kappa, h, ab, rhs, piv, out) -> int:  # noqa: ANN
             for j in range(6):
                 v = g[0, i] * g[0, j] + g[1, i] * g[1, j] + g[2, i] * g[2, j]
                 if i < 4 and j < 4:
-                    ab[base + j, 2 * BAND + i - j] += v
+                    ab[base + j, 2 * COSTATE_BAND + i - j] += v
                 elif i < 4:
                     m_ag[base + i, j - 4] += v
                 elif j >= 4:
@@ -161,9 +172,9 @@ def costate_least_squares(psi, kappa, h, ab, rhs, piv, out) -> int:  # noqa: ANN
             else:
                 r_g[i - 4] -= g[0, i] * q
     rhs[:, 1:] = m_ag
-    if band_lu(ab, BAND, BAND, piv) != 0:
+    if band_lu(ab, COSTATE_BAND, COSTATE_BAND, piv) != 0:
         return SINGULAR_BAND
-    band_lu_solve(ab, BAND, BAND, piv, rhs)
+    band_lu_solve(ab, COSTATE_BAND, COSTATE_BAND, piv, rhs)
     s00, s01, s10, s11 = m_gg[0, 0], m_gg[0, 1], m_gg[1, 0], m_gg[1, 1]
     t0, t1 = r_g[0], r_g[1]
     for i in range(m):  # Schur complement M_gg - M_ga Y and r_g - M_ga W
@@ -185,56 +196,69 @@ def costate_least_squares(psi, kappa, h, ab, rhs, piv, out) -> int:  # noqa: ANN
 
 
 @numba.njit(cache=True, nogil=True)
-def homotopy(z, kappa0, psi0, x0, y0, h, steps, newton_steps, history) -> tuple:  # noqa: ANN001
-    """The seed's Eq. 15 by fixed-step RK4, dz/dalpha = J(z)^-1 (-f(z0)), then Newton, in place.
+def homotopy(z, bc, h, con, ctl, tol, history) -> tuple:  # noqa: ANN001
+    """The seed's Eq. 15 by RK4, dz/dalpha = J(z)^-1 (-f(z0)), then Newton until ``tol``, in place.
 
     The same scheme as :func:`homotopy_core.homotopy.rk4_step`, specialised to the approach
-    Jacobian. J depends on z only through psi, lam3 and lam4, so the RK4 stage points are
-    formed for those alone.
+    Jacobian. Without limits J depends on z only through psi, lam3 and lam4, so the RK4 stage
+    points are formed for those alone; with limits also kappa and lam1 (the nodes'
+    coefficients). Without a bank barrier the RK4 steps are the seed's fixed ones. With one a
+    step that would leave ``|kappa| < K`` (or give a non-finite value) is taken again at half
+    the length, and the next tries double again up to 1 / steps, within ``ctl[BUDGET]`` steps in
+    all; a Newton step that would leave it is shortened by halves (no extra linear solve).
 
     Parameters
     ----------
     z : ndarray, shape (6 (N + 1) + 2,)
         Initial iterate z0; overwritten with the result.
-    kappa0, psi0, x0, y0 : float
-        Initial boundary values.
+    bc : ndarray, shape (4,)
+        Initial boundary values (kappa0, psi0, x0, y0).
     h : float
-    steps, newton_steps : int
-    history : ndarray, shape (steps + 1, 2, N + 1) or (0, 2, N + 1)
-        Receives the path (x, y) at every step when it has rows.
+    con : ndarray, shape (4,)
+        The limits (homotopy_core._limits).
+    ctl : ndarray of int, shape (3,)
+        RK4 steps (0: Newton only), Newton budget, RK4 step budget (used with a barrier).
+    tol : float
+        Newton stops once max |f| <= tol.
+    history : ndarray, shape (rows, 2, N + 1)
+        Receives the path (x, y) after every accepted step (row 0: z0) when it has rows.
 
     Returns
     -------
-    (code, solves, fallbacks, f) : (int, int, int, ndarray)
-        code SOLVED, SINGULAR_BAND, SINGULAR_SCHUR or NON_FINITE; linear solves done; of
-        them, solves that took the pivoted LU path; f at the returned z (also after a
-        failure), shape (6 N + 8,).
+    (code, solves, fallbacks, f, alpha) : (int, int, int, ndarray, float)
+        code SOLVED, SINGULAR_BAND, SINGULAR_SCHUR, NON_FINITE or STEP_BUDGET; linear solves
+        done; of them, solves that took the pivoted LU path; f at the returned z (also after
+        a failure), shape (6 N + 8,); the alpha reached.
     """
     nodes = (z.shape[0] - N_GLOBAL) // NODE_VARS - 1
     work = workspace(nodes)
-    bc = np.array([kappa0, psi0, x0, y0])
     f = np.empty(N_BC * 2 + NODE_VARS * nodes)
     counts = np.zeros(2, dtype=np.int64)  # solves, fallbacks
-    code = _rk4(z, bc, h, steps, work, history, f, counts)
-    for _ in range(newton_steps if code == SOLVED else 0):
-        residual(z, bc, h, f)
-        code = _newton_step(z, f, h, work, counts)
+    code, alpha = SOLVED, 1.0
+    if ctl[STEPS] > 0:
+        code, alpha = _continuation(z, bc, h, con, ctl, work, history, f, counts)
+    scratch = _scratch(nodes)
+    for _ in range(ctl[NEWTON] if code == SOLVED else 0):
+        residual(z, bc, h, con, f)
+        if _max_abs(f) <= tol:
+            break
+        code = _newton_step(z, f, h, con, work, scratch, counts)
         if code != SOLVED:
             break
-    residual(z, bc, h, f)
-    return code, counts[0], counts[1], f
+    residual(z, bc, h, con, f)
+    return code, counts[0], counts[1], f, alpha
 
 
 @numba.njit(cache=True, nogil=True)
-def homotopy_unpacked(z, kappa0, psi0, x0, y0, rf, steps, newton_steps, history) -> tuple:  # noqa: ANN001
-    """:func:`homotopy` then :func:`unpack` in one call: (code, solves, fallbacks, unpacked)."""
+def homotopy_unpacked(z, bc, rf, con, ctl, tol, history) -> tuple:  # noqa: ANN001
+    """:func:`homotopy` then :func:`unpack` in one call: (code, solves, fallbacks, alpha, unpacked)."""
     nodes = (z.shape[0] - N_GLOBAL) // NODE_VARS - 1
-    code, solves, fallbacks, f = homotopy(z, kappa0, psi0, x0, y0, rf / nodes, steps, newton_steps, history)
-    return code, solves, fallbacks, unpack(z, f, rf)
+    code, solves, fallbacks, f, alpha = homotopy(z, bc, rf / nodes, con, ctl, tol, history)
+    return code, solves, fallbacks, alpha, unpack(z, f, rf, con)
 
 
 @numba.njit(cache=True, nogil=True)
-def solve_from_line(kappa0, psi0, x0, y0, bump, rf, nodes, steps, newton_steps, history) -> tuple:  # noqa: ANN001
+def solve_from_line(bc, bump, rf, nodes, con, ctl, tol, history) -> tuple:  # noqa: ANN001
     """A cold start in one call: :func:`straight_line`, :func:`estimate_costates`, :func:`homotopy_unpacked`.
 
     One compiled call instead of three steps with Python between them: a solve that runs
@@ -242,29 +266,30 @@ def solve_from_line(kappa0, psi0, x0, y0, bump, rf, nodes, steps, newton_steps, 
 
     Returns
     -------
-    (guess_code, code, solves, fallbacks, unpacked)
+    (guess_code, code, solves, fallbacks, alpha, unpacked, z)
         guess_code is SOLVED, the costate estimate's SINGULAR_BAND or SINGULAR_SCHUR, or
         NON_FINITE for a non-finite guess; unless it is SOLVED nothing was iterated
         (code = guess_code, no solves, unpacked of the guess with f = nan). The rest as
-        :func:`homotopy_unpacked`.
+        :func:`homotopy_unpacked`; z the final iterate.
     """
-    z = straight_line(kappa0, psi0, x0, y0, bump, nodes)
+    z = straight_line(bc[0], bc[1], bc[2], bc[3], bump, nodes)
     guess_code = estimate_costates(z, rf / nodes)
     if guess_code == SOLVED and not np.isfinite(z).all():
         guess_code = NON_FINITE
     if guess_code != SOLVED:
         f = np.full(N_BC * 2 + NODE_VARS * nodes, np.nan)
-        return guess_code, guess_code, 0, 0, unpack(z, f, rf)
-    code, solves, fallbacks, unpacked = homotopy_unpacked(z, kappa0, psi0, x0, y0, rf, steps, newton_steps, history)
-    return guess_code, code, solves, fallbacks, unpacked
+        return guess_code, guess_code, 0, 0, 0.0, unpack(z, f, rf, con), z
+    code, solves, fallbacks, alpha, unpacked = homotopy_unpacked(z, bc, rf, con, ctl, tol, history)
+    return guess_code, code, solves, fallbacks, alpha, unpacked, z
 
 
 @numba.njit(cache=True, nogil=True)
-def unpack(z, f, rf) -> tuple:  # noqa: ANN001
+def unpack(z, f, rf, con) -> tuple:  # noqa: ANN001
     """Result arrays of an iterate: (r, kappa, psi, x, y, u, lam, bc_error, cost, |f|_max).
 
     Node arrays have shape (N + 1,), lam (N + 1, 4) (lam3, lam4 repeated), bc_error (8,)
-    (f's boundary rows); cost is the trapezoid of u**2 / 2; |f|_max is inf if f is not finite.
+    (f's boundary rows); u is the (saturated) input, cost the trapezoid of u**2 / 2 (the
+    objective, without the barrier); |f|_max is inf if f is not finite.
     """
     nodes = (z.shape[0] - N_GLOBAL) // NODE_VARS - 1
     h = rf / nodes
@@ -276,18 +301,52 @@ def unpack(z, f, rf) -> tuple:  # noqa: ANN001
         o = NODE_VARS * j
         r[j] = rf if j == nodes else j * h
         kappa[j], psi[j], x[j], y[j] = z[o + KAPPA], z[o + PSI], z[o + X], z[o + Y]
-        u[j] = -z[o + LAM1]
+        u[j] = saturated(z[o + LAM1], con)[0]
         lam[j, 0], lam[j, 1], lam[j, 2], lam[j, 3] = z[o + LAM1], z[o + LAM2], z[-2], z[-1]
         cost += (0.5 * h if j == 0 or j == nodes else h) * 0.5 * u[j] * u[j]
     bc_error = np.concatenate((f[:N_BC], f[-N_BC:]))
-    res_norm = 0.0
-    for v in f:
-        res_norm = max(res_norm, abs(v)) if np.isfinite(v) else np.inf
-    return r, kappa, psi, x, y, u, lam, bc_error, cost, res_norm
+    return r, kappa, psi, x, y, u, lam, bc_error, cost, _max_abs(f)
 
 
 @numba.njit(cache=True, nogil=True)
-def _solve_counted(psi, lam3, lam4, b, h, work, out, counts) -> int:  # noqa: ANN001
+def _max_abs(f) -> float:  # noqa: ANN001
+    """max |f|, inf if any entry is not finite."""
+    m = 0.0
+    for v in f:
+        if not np.isfinite(v):
+            return np.inf
+        m = max(m, abs(v))
+    return m
+
+
+@numba.njit(cache=True, nogil=True)
+def _scratch(nodes: int) -> tuple:
+    """Work vectors of the stage points (psi, kappa, lam1 at the nodes) and a zero step."""
+    n_unk = NODE_VARS * (nodes + 1) + N_GLOBAL
+    return np.empty(nodes + 1), np.empty(nodes + 1), np.empty(nodes + 1), np.zeros(n_unk)
+
+
+@numba.njit(cache=True, nogil=True)
+def _limited(con) -> bool:  # noqa: ANN001
+    """Whether the limits are inside the conditions (a barrier or a saturation)."""
+    return con[0] < np.inf or con[2] < np.inf
+
+
+@numba.njit(cache=True, nogil=True)
+def _solve_at(z, step, c, con, b, h, work, scratch, out, counts) -> int:  # noqa: ANN001
+    """Solve J(z + c step) out = b (one counted linear solve); J needs psi, lam3, lam4 and, with
+    limits, the nodes' coefficients from kappa and lam1 of that point."""
+    n_unk = z.shape[0]
+    psi, kappa, lam1, _ = scratch
+    for j in range(psi.shape[0]):
+        psi[j] = z[NODE_VARS * j + PSI] + c * step[NODE_VARS * j + PSI]
+    if _limited(con):
+        for j in range(psi.shape[0]):
+            kappa[j] = z[NODE_VARS * j + KAPPA] + c * step[NODE_VARS * j + KAPPA]
+            lam1[j] = z[NODE_VARS * j + LAM1] + c * step[NODE_VARS * j + LAM1]
+        fill_coefficients(kappa, lam1, con, work[5])
+    lam3 = z[n_unk - 2] + c * step[n_unk - 2]
+    lam4 = z[n_unk - 1] + c * step[n_unk - 1]
     code, fell_back = linear_solve(psi, lam3, lam4, b, h, work, out)
     counts[0] += 1
     counts[1] += fell_back
@@ -295,62 +354,103 @@ def _solve_counted(psi, lam3, lam4, b, h, work, out, counts) -> int:  # noqa: AN
 
 
 @numba.njit(cache=True, nogil=True)
-def _rk4(z, bc, h, steps, work, history, f, counts) -> int:  # noqa: ANN001
-    """The RK4 part of :func:`homotopy`; f is used as scratch for -f(z0)."""
-    n_unk = z.shape[0]
-    nodes = (n_unk - N_GLOBAL) // NODE_VARS - 1
-    residual(z, bc, h, f)
-    for j in range(f.shape[0]):
-        f[j] = -f[j]
-    k = np.empty((4, n_unk))
-    zero = np.zeros(n_unk)
-    psi = np.empty(nodes + 1)
-    record = history.shape[0] > 0
-    if record:
-        _store_path(z, nodes, history[0])
-    dalpha = 1.0 / steps
-    weights = (0.0, 0.5, 0.5, 1.0)
-    for i in range(steps):
-        for stage in range(4):
-            c = weights[stage] * dalpha
-            prev = k[stage - 1] if stage > 0 else zero
-            for j in range(nodes + 1):
-                psi[j] = z[NODE_VARS * j + PSI] + c * prev[NODE_VARS * j + PSI]
-            lam3 = z[n_unk - 2] + c * prev[n_unk - 2]
-            lam4 = z[n_unk - 1] + c * prev[n_unk - 1]
-            code = _solve_counted(psi, lam3, lam4, f, h, work, k[stage], counts)
-            if code != SOLVED:
-                return code
-        nan_test = 0.0  # z - z is 0 for a finite z, nan otherwise (branch-free)
-        for j in range(n_unk):
-            z[j] += dalpha / 6.0 * (k[0, j] + 2.0 * (k[1, j] + k[2, j]) + k[3, j])
-            nan_test += z[j] - z[j]
-        if nan_test != 0.0:
-            return NON_FINITE
-        if record:
-            _store_path(z, nodes, history[i + 1])
-    return SOLVED
+def _in_domain(z, step, c, con) -> bool:  # noqa: ANN001
+    """Whether z + c step is finite and (with a bank barrier) has every |kappa| < K."""
+    test = 0.0  # v - v is 0 for a finite v, nan otherwise (branch-free)
+    for j in range(z.shape[0]):
+        v = z[j] + c * step[j]
+        test += v - v
+    if test != 0.0:
+        return False
+    k = con[0]
+    if k < np.inf:
+        for j in range((z.shape[0] - N_GLOBAL) // NODE_VARS):
+            if not abs(z[NODE_VARS * j + KAPPA] + c * step[NODE_VARS * j + KAPPA]) < k:
+                return False
+    return True
 
 
 @numba.njit(cache=True, nogil=True)
-def _newton_step(z, f, h, work, counts) -> int:  # noqa: ANN001
-    """z += J(z)^-1 (-f), f = f(z) given (overwritten)."""
+def _rk4_step(z, minus_f0, dalpha, con, h, work, scratch, k, out, counts) -> int:  # noqa: ANN001
+    """One RK4 step of dz/dalpha = J(z)^-1 (-f0) into ``out``; NON_FINITE if the result (or, with a
+    bank barrier, a stage point) is not finite or leaves the barrier's domain, else the linear solves' code."""
+    zero = scratch[3]
+    barrier_inside = con[0] < np.inf
+    weights = (0.0, 0.5, 0.5, 1.0)
+    for stage in range(4):
+        c = weights[stage] * dalpha
+        prev = k[stage - 1] if stage > 0 else zero
+        if barrier_inside and stage > 0 and not _in_domain(z, prev, c, con):
+            return NON_FINITE
+        code = _solve_at(z, prev, c, con, minus_f0, h, work, scratch, k[stage], counts)
+        if code != SOLVED:
+            return code
+    nan_test = 0.0  # v - v is 0 for a finite v, nan otherwise (branch-free)
+    for j in range(z.shape[0]):
+        out[j] = z[j] + dalpha / 6.0 * (k[0, j] + 2.0 * (k[1, j] + k[2, j]) + k[3, j])
+        nan_test += out[j] - out[j]
+    if nan_test != 0.0:
+        return NON_FINITE
+    return SOLVED if not barrier_inside or _in_domain(out, zero, 0.0, con) else NON_FINITE
+
+
+@numba.njit(cache=True, nogil=True)
+def _continuation(z, bc, h, con, ctl, work, history, f, counts) -> tuple:  # noqa: ANN001
+    """The RK4 part of :func:`homotopy` (f is scratch for -f(z0)); (code, alpha reached)."""
     n_unk = z.shape[0]
     nodes = (n_unk - N_GLOBAL) // NODE_VARS - 1
-    psi = np.empty(nodes + 1)
-    for j in range(nodes + 1):
-        psi[j] = z[NODE_VARS * j + PSI]
+    residual(z, bc, h, con, f)
+    for j in range(f.shape[0]):
+        f[j] = -f[j]
+    k = np.empty((4, n_unk))
+    trial = np.empty(n_unk)
+    scratch = _scratch(nodes)
+    rows = history.shape[0]
+    if rows > 0:
+        _store_path(z, nodes, history[0])
+    adaptive = con[0] < np.inf
+    nominal = 1.0 / ctl[STEPS]
+    alpha, dalpha, taken, accepted = 0.0, nominal, 0, 0
+    while alpha < 1.0 - 1e-12:
+        if taken >= (ctl[BUDGET] if adaptive else ctl[STEPS]):
+            return STEP_BUDGET, alpha
+        dalpha = min(dalpha, 1.0 - alpha)
+        taken += 1
+        code = _rk4_step(z, f, dalpha, con, h, work, scratch, k, trial, counts)
+        if code == NON_FINITE and adaptive:
+            dalpha *= 0.5
+            continue
+        if code != SOLVED:
+            return code, alpha
+        z[:] = trial
+        alpha += dalpha
+        accepted += 1
+        dalpha = min(2.0 * dalpha, nominal)
+        if accepted < rows:
+            _store_path(z, nodes, history[accepted])
+    return SOLVED, 1.0
+
+
+@numba.njit(cache=True, nogil=True)
+def _newton_step(z, f, h, con, work, scratch, counts) -> int:  # noqa: ANN001
+    """z += t J(z)^-1 (-f), f = f(z) given (overwritten); t = 1, halved while z would leave the barrier."""
+    n_unk = z.shape[0]
     for j in range(f.shape[0]):
         f[j] = -f[j]
     dz = np.empty(n_unk)
-    code = _solve_counted(psi, z[n_unk - 2], z[n_unk - 1], f, h, work, dz, counts)
+    code = _solve_at(z, scratch[3], 0.0, con, f, h, work, scratch, dz, counts)
     if code != SOLVED:
         return code
-    nan_test = 0.0
+    t = 1.0
+    for _ in range(NEWTON_HALVINGS):
+        if _in_domain(z, dz, t, con):
+            break
+        t *= 0.5
+    if not _in_domain(z, dz, t, con):
+        return NON_FINITE
     for j in range(n_unk):
-        z[j] += dz[j]
-        nan_test += z[j] - z[j]
-    return SOLVED if nan_test == 0.0 else NON_FINITE
+        z[j] += t * dz[j]
+    return SOLVED
 
 
 @numba.njit(cache=True, nogil=True)

@@ -7,10 +7,13 @@ trapezoidal rows of interval k tie neighbouring nodes::
 
     B_k w_{k+1} = A_k w_k + e_k g + b_k,     A_k = I + h/2 M_k,   B_k = I - h/2 M_{k+1}
 
-with M the linearised right-hand side (kappa' = -lam1, psi' = kappa, lam1' = -lam2,
-lam2' = c psi + (sin psi, -cos psi) g, c = lam3 cos psi + lam4 sin psi). M is a
-four-cycle, so B_k is inverted in closed form: 14 flops and one division by
-``1 - (h/2)**4 c_{k+1}``.
+with M the linearised right-hand side (kappa' = a lam1, psi' = kappa, lam1' = b kappa - lam2,
+lam2' = c psi + (sin psi, -cos psi) g, c = lam3 cos psi + lam4 sin psi). Without limits
+a = -1 and b = 0 (u = -lam1); the limits (:mod:`homotopy_core.limits`) make a = du/dlam1 of the
+saturated input and b = -B''(kappa) of the bank barrier, per node: the node's
+coefficients ``coef[:, k] = (a_k, b_k)``. M is still sparse enough that B_k is inverted in
+closed form: about 20 flops and one division by
+``1 - (h/2)**2 a b + (h/2)**4 a c`` at node k + 1 (``1 - (h/2)**4 c`` without limits).
 
 **Two-sided shooting** (the fast path). Both ends know (kappa, psi); the unknowns left are
 u = (lam1_0, lam2_0, lam1_N, lam2_N, lam3, lam4). A forward sweep carries NC = 5 columns
@@ -34,11 +37,12 @@ That is ~5 x 22 flops per node, no pivoting across nodes and no fill-in.
 the path (about exp(|c|**0.25 rF / 2)); measured against a sparse LU, the relative error
 stays below 1e-15 x growth + 1e-12 (tests/core/test_discretisation.py).
 When the growth exceeds SHOOTING_GROWTH_LIMIT, or the 6 x 6 system is singular, the same
-system is solved by the pivoted banded LU of the reduced unknowns (bandwidth 3 + 3, three
+system is solved by the pivoted banded LU of the reduced unknowns (bandwidth 5 + 3, three
 right-hand sides, a 2 x 2 Schur complement for lam3, lam4), which also decides whether J is
-singular. Approach costates of real cases (|lam| <= 1e4) stay far below the limit. The
+singular. Approach costates of real cases without limits (|lam| <= 1e4) stay far below the
+limit; the bank barrier near its bound is what sends solves to the LU. The
 cost stays bounded before solving: shooting always runs, and a system that falls back adds
-one LU (~6x the shooting's time), so the worst case is 82 x (shooting + LU).
+one LU (~6x the shooting's time), so the worst case is the bound x (shooting + LU).
 """
 
 from __future__ import annotations
@@ -51,12 +55,16 @@ from .layout import KAPPA, LAM1, LAM2, N_BC, NODE_VARS, PSI, X, Y
 
 NC = 5
 """Columns carried by a sweep: particular solution, unit lam1, lam2 at its end, unit lam3, lam4."""
-SHOOTING_GROWTH_LIMIT = 1e6
-"""Largest growth of a unit response for which the shooting answer is kept (error ~1e-10)."""
+SHOOTING_GROWTH_LIMIT = 1e10
+"""Largest growth of a unit response for which the shooting answer is kept (relative error
+<= ~1e-5: the answer is a Newton or RK4 direction, and every residual is evaluated exactly, so
+it costs convergence speed at most; measured with the limits inside, 1e6 sent 43 % of the
+barrier's solves to the LU, 1e10 24 %, at the same coverage)."""
 PIVOT_RCOND = 1e-13
 """Pivot size (of the equilibrated 6 x 6 system) below which shooting gives way to the LU."""
-BAND = 3
-"""Lower and upper bandwidth of the reduced (kappa, psi, lam1, lam2) system of the LU path."""
+LOWER, UPPER = 5, 3
+"""Lower and upper bandwidth of the reduced (kappa, psi, lam1, lam2) system of the LU path
+(the bank barrier's d lam1 / d kappa_k entry is the one 5 below the diagonal)."""
 SCHUR_RCOND = 1e-13
 """Relative size below which the LU path's 2 x 2 Schur complement is singular."""
 SOLVED, SINGULAR_BAND, SINGULAR_SCHUR = 0, 1, 2
@@ -69,17 +77,23 @@ _REDUCED = (KAPPA, PSI, LAM1, LAM2)
 def workspace(nodes: int) -> tuple:
     """Work arrays of :func:`linear_solve` for N = ``nodes`` (allocated once per solve run).
 
-    Returns ``(sweep, trig, ab, rhs, piv)``: the two sweeps' columns, shape
-    (2, N - N // 2 + 1, 4, NC); sin and cos of psi, shape (2, N + 1); and the LU path's
-    band, right-hand sides and pivots, shapes (4 (N + 1), 10), (4 (N + 1), 3), (4 (N + 1),).
+    Returns ``(sweep, trig, ab, rhs, piv, coef)``: the two sweeps' columns, shape
+    (2, N - N // 2 + 1, 4, NC); sin and cos of psi, shape (2, N + 1); the LU path's band,
+    right-hand sides and pivots, shapes (4 (N + 1), 14), (4 (N + 1), 3), (4 (N + 1),); and
+    the nodes' coefficients (a, b) of the module docstring, shape (2, N + 1), set to the
+    problem without limits (a = -1, b = 0): a solve with limits overwrites them.
     """
     m = 4 * (nodes + 1)
+    coef = np.empty((2, nodes + 1))
+    coef[0, :] = -1.0
+    coef[1, :] = 0.0
     return (
         np.empty((2, nodes - nodes // 2 + 1, 4, NC)),
         np.empty((2, nodes + 1)),
-        np.empty((m, band_rows(BAND, BAND))),
+        np.empty((m, band_rows(LOWER, UPPER))),
         np.empty((m, 3)),
         np.empty(m, dtype=np.int64),
+        coef,
     )
 
 
@@ -90,14 +104,15 @@ def linear_solve(psi, lam3, lam4, b, h, work, out) -> tuple:  # noqa: ANN001 (nu
     Parameters
     ----------
     psi : ndarray, shape (N + 1,)
-        Headings of z (with lam3, lam4 the only values J depends on).
+        Headings of z (with lam3, lam4 and the nodes' coefficients in ``work``, the only
+        values J depends on).
     lam3, lam4 : float
         Constant costates of z.
     b : ndarray, shape (6 N + 8,)
     h : float
         Interval length rF / N.
     work : tuple
-        From :func:`workspace`.
+        From :func:`workspace`; its ``coef`` holds the nodes' (a, b) (module docstring).
     out : ndarray, shape (6 (N + 1) + 2,)
         Receives dz.
 
@@ -106,13 +121,13 @@ def linear_solve(psi, lam3, lam4, b, h, work, out) -> tuple:  # noqa: ANN001 (nu
     (code, fell_back) : (int, bool)
         SOLVED, SINGULAR_BAND or SINGULAR_SCHUR; whether the LU path was taken.
     """
-    sweep, trig, ab, rhs, piv = work
+    sweep, trig, ab, rhs, piv, coef = work
     for j in range(psi.shape[0]):
         trig[0, j] = np.sin(psi[j])
         trig[1, j] = np.cos(psi[j])
-    if shooting_solve(trig[0], trig[1], lam3, lam4, b, h, sweep, out):
+    if shooting_solve(trig[0], trig[1], lam3, lam4, coef, b, h, sweep, out):
         return SOLVED, False
-    return band_solve(trig[0], trig[1], lam3, lam4, b, h, ab, rhs, piv, out), True
+    return band_solve(trig[0], trig[1], lam3, lam4, coef, b, h, ab, rhs, piv, out), True
 
 
 @numba.njit(cache=True, nogil=True)
@@ -148,17 +163,17 @@ def recover_xy(sin_psi, cos_psi, b, h, dlam3, dlam4, out) -> None:  # noqa: ANN0
 
 
 @numba.njit(cache=True, nogil=True)
-def shooting_solve(sin_psi, cos_psi, lam3, lam4, b, h, sweep, out) -> bool:  # noqa: ANN001
+def shooting_solve(sin_psi, cos_psi, lam3, lam4, coef, b, h, sweep, out) -> bool:  # noqa: ANN001
     """The two-sided shooting of the module docstring; False if its answer is not to be trusted.
 
-    ``sweep`` has shape (2, N - N // 2 + 1, 4, NC); out, shape (6 (N + 1) + 2,), is written
-    only on success.
+    ``coef`` has shape (2, N + 1), ``sweep`` (2, N - N // 2 + 1, 4, NC); out, shape
+    (6 (N + 1) + 2,), is written only on success.
     """
     n = sin_psi.shape[0] - 1
     m = n // 2
     q = np.zeros((2, 2, NC))
-    growth = _sweep(sin_psi, cos_psi, lam3, lam4, b, h, True, sweep[0], q[0])
-    growth = max(growth, _sweep(sin_psi, cos_psi, lam3, lam4, b, h, False, sweep[1], q[1]))
+    growth = _sweep(sin_psi, cos_psi, lam3, lam4, coef, b, h, True, sweep[0], q[0])
+    growth = max(growth, _sweep(sin_psi, cos_psi, lam3, lam4, coef, b, h, False, sweep[1], q[1]))
     if not growth <= SHOOTING_GROWTH_LIMIT:
         return False
     a = np.empty((6, 6))
@@ -173,7 +188,7 @@ def shooting_solve(sin_psi, cos_psi, lam3, lam4, b, h, sweep, out) -> bool:  # n
 
 
 @numba.njit(cache=True, nogil=True)
-def _sweep(sin_psi, cos_psi, lam3, lam4, b, h, forward, w, q) -> float:  # noqa: ANN001
+def _sweep(sin_psi, cos_psi, lam3, lam4, coef, b, h, forward, w, q) -> float:  # noqa: ANN001
     """Carry the NC columns from an end node to node N // 2, accumulating the quadrature rows.
 
     ``w[i]`` (4 x NC) receives the columns at the i-th node from the start (node i forward,
@@ -214,11 +229,13 @@ def _sweep(sin_psi, cos_psi, lam3, lam4, b, h, forward, w, q) -> float:  # noqa:
         e[3, 0] = d * b[f + LAM1]
         c_from = hd * (lam3 * cos_psi[node] + lam4 * sin_psi[node])
         c_to = hd * (lam3 * cos_psi[nxt] + lam4 * sin_psi[nxt])
-        inv = 1.0 / (1.0 - hd2 * hd * c_to)
+        a_to, b_to = coef[0, nxt], coef[1, nxt]
+        inv = 1.0 / (1.0 - hd2 * a_to * b_to + hd2 * hd * c_to * a_to)
         weight = h if 0 < nxt < n else 0.5 * h
         qs = weight * sin_psi[nxt] if (forward or nxt != n // 2) else 0.0
         qc = -weight * cos_psi[nxt] if (forward or nxt != n // 2) else 0.0
-        _step(w[i], w[i + 1], e, hd, hd2, c_from, c_to, inv, qs, qc, q)
+        ends = (coef[0, node], coef[1, node], a_to, b_to, c_from, c_to, inv)
+        _step(w[i], w[i + 1], e, hd, hd2, ends, qs, qc, q)
         for v in range(4):
             growth = max(growth, abs(w[i + 1, v, 1]), abs(w[i + 1, v, 2]))
         if not np.isfinite(inv):
@@ -228,18 +245,24 @@ def _sweep(sin_psi, cos_psi, lam3, lam4, b, h, forward, w, q) -> float:  # noqa:
 
 
 @numba.njit(cache=True, nogil=True, inline="always")
-def _step(src, dst, e, hd, hd2, c_from, c_to, inv, qs, qc, q) -> None:  # noqa: ANN001
-    """dst = B^-1 (A src + e) for every column (B, A of one interval, closed form); q += (qs, qc) psi."""
+def _step(src, dst, e, hd, hd2, ends, qs, qc, q) -> None:  # noqa: ANN001
+    """dst = B^-1 (A src + e) for every column (B, A of one interval, closed form); q += (qs, qc) psi.
+
+    ``ends`` = (a, b at the source node, a, b at the destination, c_from, c_to (times h/2),
+    1 / det B) of the interval (module docstring).
+    """
+    a_from, b_from, a_to, b_to, c_from, c_to, inv = ends
+    ha_from, hb_from, ha_to, hb_to = hd * a_from, hd * b_from, hd * a_to, hd * b_to
     for c in range(NC):
         kappa, psi, lam1, lam2 = src[0, c], src[1, c], src[2, c], src[3, c]
         r1 = psi + hd * kappa + e[0, c]  # psi row
-        r2 = kappa - hd * lam1 + e[1, c]  # kappa row
+        r2 = kappa + ha_from * lam1 + e[1, c]  # kappa row
         r3 = lam2 + c_from * psi + e[2, c]  # lam2 row
-        r4 = lam1 - hd * lam2 + e[3, c]  # lam1 row
-        new_lam2 = (r3 + c_to * (r1 + hd * r2 - hd2 * r4)) * inv
-        new_lam1 = r4 - hd * new_lam2
-        new_kappa = r2 - hd * new_lam1
+        r4 = lam1 + hb_from * kappa - hd * lam2 + e[3, c]  # lam1 row
+        new_lam1 = (r4 + hb_to * r2 - hd * (r3 + c_to * (r1 + hd * r2))) * inv
+        new_kappa = r2 + ha_to * new_lam1
         new_psi = r1 + hd * new_kappa
+        new_lam2 = r3 + c_to * new_psi
         dst[0, c] = new_kappa
         dst[1, c] = new_psi
         dst[2, c] = new_lam1
@@ -338,17 +361,17 @@ def _combine(w, count, u1, u2, g3, g4, first, step, out) -> None:  # noqa: ANN00
 
 
 @numba.njit(cache=True, nogil=True)
-def band_solve(sin_psi, cos_psi, lam3, lam4, b, h, ab, rhs, piv, out) -> int:  # noqa: ANN001
+def band_solve(sin_psi, cos_psi, lam3, lam4, coef, b, h, ab, rhs, piv, out) -> int:  # noqa: ANN001
     """Solve by the pivoted banded LU of the reduced system and the 2 x 2 Schur complement.
 
-    Work arrays ab, rhs, piv as in :func:`workspace`. Returns SOLVED, SINGULAR_BAND or
-    SINGULAR_SCHUR.
+    Work arrays ab, rhs, piv as in :func:`workspace`, coef shape (2, N + 1). Returns SOLVED,
+    SINGULAR_BAND or SINGULAR_SCHUR.
     """
     n = sin_psi.shape[0] - 1
-    _fill(sin_psi, cos_psi, lam3, lam4, b, h, ab, rhs)
-    if band_lu(ab, BAND, BAND, piv) != 0:
+    _fill(sin_psi, cos_psi, lam3, lam4, coef, b, h, ab, rhs)
+    if band_lu(ab, LOWER, UPPER, piv) != 0:
         return SINGULAR_BAND
-    band_lu_solve(ab, BAND, BAND, piv, rhs)
+    band_lu_solve(ab, LOWER, UPPER, piv, rhs)
     dx, dy = quadrature_rhs(b, n)
     cw0 = cw1 = 0.0
     cy00 = cy01 = cy10 = cy11 = 0.0
@@ -389,21 +412,22 @@ def solve_2x2(s00, s01, s10, s11, t0, t1) -> tuple:  # noqa: ANN001
 
 
 @numba.njit(cache=True, nogil=True)
-def _fill(sin_psi, cos_psi, lam3, lam4, b, h, ab, rhs) -> None:  # noqa: ANN001
+def _fill(sin_psi, cos_psi, lam3, lam4, coef, b, h, ab, rhs) -> None:  # noqa: ANN001
     """Band of the reduced system (rows: 2 initial conditions, 4 per interval, 2 final) and 3 rhs.
 
     Row order per interval: psi, kappa, lam2, lam1 (each row's diagonal entry is the
-    variable it is named after at node k + 1), which keeps the band at 3 + 3.
+    variable it is named after at node k + 1), which keeps the band at 3 + 3, but for the
+    bank barrier's lam1-row entry on kappa_k (5 below the diagonal: LOWER).
     """
     n = sin_psi.shape[0] - 1
     m = 4 * (n + 1)
     ab[:, :] = 0.0
     rhs[:, :] = 0.0
     hh = 0.5 * h
-    put(ab, BAND, BAND, 0, 0, 1.0)
-    put(ab, BAND, BAND, 1, 1, 1.0)
-    put(ab, BAND, BAND, m - 2, m - 4, 1.0)
-    put(ab, BAND, BAND, m - 1, m - 3, 1.0)
+    put(ab, LOWER, UPPER, 0, 0, 1.0)
+    put(ab, LOWER, UPPER, 1, 1, 1.0)
+    put(ab, LOWER, UPPER, m - 2, m - 4, 1.0)
+    put(ab, LOWER, UPPER, m - 1, m - 3, 1.0)
     rhs[0, 0] = b[KAPPA]
     rhs[1, 0] = b[PSI]
     end = N_BC + NODE_VARS * n
@@ -415,13 +439,15 @@ def _fill(sin_psi, cos_psi, lam3, lam4, b, h, ab, rhs) -> None:  # noqa: ANN001
         ck = lam3 * cos_psi[k] + lam4 * sin_psi[k]
         ck1 = lam3 * cos_psi[k + 1] + lam4 * sin_psi[k + 1]
         for col, v in ((c + 1, -1.0), (c, -hh), (c + 5, 1.0), (c + 4, -hh)):  # psi row
-            put(ab, BAND, BAND, r, col, v)
-        for col, v in ((c, -1.0), (c + 2, hh), (c + 4, 1.0), (c + 6, hh)):  # kappa row
-            put(ab, BAND, BAND, r + 1, col, v)
+            put(ab, LOWER, UPPER, r, col, v)
+        for col, v in ((c, -1.0), (c + 2, -hh * coef[0, k]), (c + 4, 1.0), (c + 6, -hh * coef[0, k + 1])):  # kappa
+            put(ab, LOWER, UPPER, r + 1, col, v)
         for col, v in ((c + 3, -1.0), (c + 1, -hh * ck), (c + 7, 1.0), (c + 5, -hh * ck1)):  # lam2 row
-            put(ab, BAND, BAND, r + 2, col, v)
-        for col, v in ((c + 2, -1.0), (c + 3, hh), (c + 6, 1.0), (c + 7, hh)):  # lam1 row
-            put(ab, BAND, BAND, r + 3, col, v)
+            put(ab, LOWER, UPPER, r + 2, col, v)
+        lam1_row = ((c, -hh * coef[1, k]), (c + 2, -1.0), (c + 3, hh), (c + 4, -hh * coef[1, k + 1]), (c + 6, 1.0),
+                    (c + 7, hh))
+        for col, v in lam1_row:
+            put(ab, LOWER, UPPER, r + 3, col, v)
         f = N_BC + NODE_VARS * k
         rhs[r, 0] = b[f + PSI]
         rhs[r + 1, 0] = b[f + KAPPA]

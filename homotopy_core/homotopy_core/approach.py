@@ -1,11 +1,12 @@
-"""Solve the approach problem by the seed's homotopy method, at a fixed, known cost.
+"""Solve the approach problem by the seed's homotopy method, at a bounded cost known before solving.
 
 Pipeline (each step a short function below)::
 
-    initial guess z0 (straight line, or a previous solution re-gridded)
+    initial guess z0 (straight line, a previous solution re-gridded, or a given iterate)
       -> costates by least squares (Eq. 17) when the guess has none
       -> f0 = f(z0), RK4 over alpha in [0, 1] of dz/dalpha = -J(z)^-1 f0 (Eq. 15)
-         and a fixed number of Newton corrections
+         and Newton corrections until the tolerance (at most ``newton_steps``)
+      -> with limits inside (a barrier): a few Newton steps on each smaller barrier weight
       -> ApproachResult (status, never an exception)
 
 From the straight line all but the checks and the result object is one compiled call
@@ -24,8 +25,9 @@ import numpy as np
 
 from . import _kernels
 from ._linear import SINGULAR_BAND, SINGULAR_SCHUR, SOLVED
-from .homotopy import HomotopyOptions
+from .homotopy import RK4_STAGES, HomotopyOptions
 from .layout import KAPPA, LAM1, LAM2, PSI, X, Y, n_unknowns, split
+from .limits import BarrierOptions, constraint_array
 from .problem import ApproachProblem
 from .result import STATUS_MESSAGES, ApproachResult, SolveStatus
 
@@ -41,7 +43,7 @@ continuous in psi0, and the seed's guess unchanged for the turns of its figures.
 
 
 DEFAULT_OPTIONS = HomotopyOptions()
-"""The seed's method: 20 RK4 steps (delta alpha = 0.05), 2 Newton steps, tol 1e-8."""
+"""The seed's method: 20 RK4 steps (delta alpha = 0.05), then Newton (at most 6) to tol 1e-8."""
 
 
 @functools.lru_cache(maxsize=32, typed=True)
@@ -139,6 +141,8 @@ class _Run(NamedTuple):
     status: SolveStatus
     linear_solves: int
     fallback_solves: int
+    alpha: float
+    """The homotopy parameter reached (1 unless the continuation stopped early)."""
     unpacked: tuple
     """_kernels.unpack's (r, kappa, psi, x, y, u, lam, bc_error, cost, residual norm)."""
 
@@ -148,6 +152,7 @@ _STATUS_OF_CODE = {
     SINGULAR_BAND: SolveStatus.SINGULAR_JACOBIAN,
     SINGULAR_SCHUR: SolveStatus.SINGULAR_JACOBIAN,
     _kernels.NON_FINITE: SolveStatus.NON_FINITE,
+    _kernels.STEP_BUDGET: SolveStatus.NOT_CONVERGED,
 }
 _GUESS_FAILURES = {
     SINGULAR_BAND: (SolveStatus.SINGULAR_JACOBIAN, "singular normal equations of the costate estimate"),
@@ -162,13 +167,8 @@ def _no_history(nodes: int) -> np.ndarray:
     return np.empty((0, 2, nodes + 1))
 
 
-def _result(
-    problem: ApproachProblem,
-    options: HomotopyOptions,
-    run: _Run,
-    costate_solves: int,
-    history: np.ndarray | None,
-) -> ApproachResult:
+def _result(problem: ApproachProblem, options: HomotopyOptions, run: _Run, costate_solves: int,
+            history: np.ndarray | None, bound: int) -> ApproachResult:
     """Package a run; a SUCCESS of the iteration is downgraded if f is above tolerance."""
     r, kappa, psi, x, y, u, lam, bc_error, cost, res_norm = run.unpacked
     status = run.status
@@ -176,7 +176,8 @@ def _result(
         status = SolveStatus.NOT_CONVERGED
     message = STATUS_MESSAGES[status]
     if status is SolveStatus.NOT_CONVERGED:
-        message += f" (|f| = {res_norm:.3g} > tol = {options.tol:.3g})"
+        message += f" (|f| = {res_norm:.3g} > tol = {options.tol:.3g})" if run.alpha >= 1.0 else \
+            f" (the step control used its budget at alpha = {run.alpha:.3f})"
     return ApproachResult(
         converged=status is SolveStatus.SUCCESS,
         status=status,
@@ -196,10 +197,11 @@ def _result(
         lam=lam,
         psi0=problem.psi0,
         history=history,
+        linear_solve_bound=bound,
     )
 
 
-def _failed(problem: ApproachProblem, status: SolveStatus, reason: str) -> ApproachResult:
+def _failed(problem: ApproachProblem, status: SolveStatus, reason: str, bound: int = 0) -> ApproachResult:
     """Result for data the method cannot start from (NaN arrays, nothing solved)."""
     n = problem.nodes if isinstance(problem.nodes, int) and problem.nodes > 0 else 1
     nan = np.full(n + 1, np.nan)
@@ -221,66 +223,134 @@ def _failed(problem: ApproachProblem, status: SolveStatus, reason: str) -> Appro
         u=nan.copy(),
         lam=np.full((n + 1, 4), np.nan),
         psi0=problem.psi0,
+        linear_solve_bound=bound,
     )
+
+
+def solve_bound(options: HomotopyOptions, barrier: BarrierOptions | None = None) -> int:
+    """Most linear solves of one :func:`solve` with these options, known before solving."""
+    if barrier is None:
+        return options.linear_solves
+    return RK4_STAGES * barrier.step_budget(options.steps) + options.newton_steps + barrier.extra_solves()
 
 
 def solve(
     problem: ApproachProblem,
     options: HomotopyOptions | None = None,
     *,
-    guess: ApproachResult | None = None,
+    guess: ApproachResult | np.ndarray | None = None,
     guess_length_scale: float = 1.0,
     record: bool = False,
+    barrier: BarrierOptions | None = None,
 ) -> ApproachResult:
-    """Solve one approach problem with the fixed-cost homotopy.
+    """Solve one approach problem with the bounded-cost homotopy.
 
     Parameters
     ----------
     problem : ApproachProblem
     options : HomotopyOptions, optional
-    guess : ApproachResult, optional
-        Previous solution to warm-start from (see :func:`regrid_guess`); its costates
-        are used, so no costate estimate is made. Default: the straight line.
+    guess : ApproachResult or ndarray, optional
+        Previous solution to warm-start from (see :func:`regrid_guess`), whose costates are
+        used (no costate estimate), or an iterate z of shape (6 (N + 1) + 2,) on the
+        problem's grid. Default: the straight line.
     guess_length_scale : float
         ``L_old / L_new`` when the guess was solved in other length units.
     record : bool
-        Keep the path at every RK4 step in ``result.history``.
+        Keep the path at every accepted RK4 step in ``result.history``.
+    barrier : BarrierOptions, optional
+        Put ``problem.limits`` inside the necessary conditions (see
+        :mod:`homotopy_core.limits`); default: the seed's conditions without limits.
 
     Returns
     -------
     ApproachResult
-        Never raises for numerical trouble or bad data: see ``status``.
+        Never raises for numerical trouble or bad data: see ``status``. ``linear_solves`` is at
+        most ``linear_solve_bound`` = :func:`solve_bound` of the options.
     """
     options = options or DEFAULT_OPTIONS
-    reason = problem.invalid_reason()
+    bound = solve_bound(options, barrier)
+    reason = problem.invalid_reason() or _barrier_reason(problem, barrier)
     if reason:
-        return _failed(problem, SolveStatus.INVALID_INPUT, reason)
+        return _failed(problem, SolveStatus.INVALID_INPUT, reason, bound)
     reason = problem.infeasible_reason()
     if reason:
-        return _failed(problem, SolveStatus.INFEASIBLE, reason)
-    p = problem
-    history = np.full((options.steps + 1, 2, p.nodes + 1), np.nan) if record else _no_history(p.nodes)
-    steps, newton_steps = options.steps, options.newton_steps
+        return _failed(problem, SolveStatus.INFEASIBLE, reason, bound)
+    z0, failure = _start(problem, guess, guess_length_scale)
+    if failure is not None:
+        return _failed(problem, *failure, bound=bound)
+    rows = (barrier.step_budget(options.steps) if barrier else options.steps) + 1
+    history = np.full((rows, 2, problem.nodes + 1), np.nan) if record else _no_history(problem.nodes)
+    run = _run(problem, options, barrier, z0, history)
+    if not isinstance(run, _Run):
+        return _failed(problem, *run, bound=bound)
+    return _result(problem, options, run, int(z0 is None), history if record else None, bound)
+
+
+def _barrier_reason(problem: ApproachProblem, barrier: BarrierOptions | None) -> str:
+    if barrier is None:
+        return ""
+    if problem.limits is None:
+        return "a solve with the barrier needs the problem's limits"
+    reason = problem.limits.invalid_reason()
+    if reason:
+        return reason
+    if not abs(problem.kappa0) < problem.limits.kappa_max:
+        return f"initial curvature {problem.kappa0:.6g} is not inside the bank limit {problem.limits.kappa_max:.6g}"
+    return ""
+
+
+def _start(problem: ApproachProblem, guess: ApproachResult | np.ndarray | None,
+           scale: float) -> tuple[np.ndarray | None, tuple | None]:
+    """(z0 or None for the straight line, failure (status, reason) or None) of a solve."""
     if guess is None:
-        guess_code, code, solves, fallbacks, unpacked = _kernels.solve_from_line(
-            p.kappa0, p.psi0, p.x0, p.y0, heading_bump(p), p.rf, p.nodes, steps, newton_steps, history
-        )
-        if guess_code != SOLVED:
-            return _failed(problem, *_GUESS_FAILURES[guess_code])
-        costate_solves = 1
-    elif not (isinstance(guess_length_scale, numbers.Real) and 0.0 < guess_length_scale < math.inf):
-        reason = f"guess_length_scale must be finite and > 0, got {guess_length_scale!r}"
-        return _failed(problem, SolveStatus.INVALID_INPUT, reason)
+        return None, None
+    n_z = n_unknowns(problem.nodes)
+    if isinstance(guess, np.ndarray):
+        z = np.array(guess, dtype=float)
+        if z.shape != (n_z,):
+            return z, (SolveStatus.INVALID_INPUT, f"guess of shape {z.shape}, expected ({n_z},)")
+    elif not (isinstance(scale, numbers.Real) and 0.0 < scale < math.inf):
+        return None, (SolveStatus.INVALID_INPUT, f"guess_length_scale must be finite and > 0, got {scale!r}")
     else:
-        z0 = regrid_guess(guess, problem, guess_length_scale)
-        if not np.isfinite(z0).all():
-            return _failed(problem, SolveStatus.NON_FINITE, "non-finite initial guess")
-        code, solves, fallbacks, unpacked = _kernels.homotopy_unpacked(
-            z0, p.kappa0, p.psi0, p.x0, p.y0, p.rf, steps, newton_steps, history
-        )
-        costate_solves = 0
-    run = _Run(_STATUS_OF_CODE[code], int(solves), int(fallbacks), unpacked)
-    return _result(problem, options, run, costate_solves, history if record else None)
+        z = regrid_guess(guess, problem, scale)
+    if not np.isfinite(z).all():
+        return z, (SolveStatus.NON_FINITE, "non-finite initial guess")
+    return z, None
+
+
+def _run(problem: ApproachProblem, options: HomotopyOptions, barrier: BarrierOptions | None,
+         z0: np.ndarray | None, history: np.ndarray) -> _Run | tuple:
+    """The compiled solve (from the straight line when ``z0`` is None: one call, costates by Eq. 17
+    in it); with a barrier, then its reductions of mu (Newton only). A (status, reason) tuple
+    when the straight line's costate estimate fails."""
+    p = problem
+    bc = np.array([p.kappa0, p.psi0, p.x0, p.y0])
+    mu = barrier.weight * p.limits.kappa_max * p.limits.rate_max / p.rf if barrier else 0.0
+    con = constraint_array(p.limits if barrier else None, mu, barrier.exponent if barrier else 8.0)
+    budget = barrier.step_budget(options.steps) if barrier else options.steps
+    ctl = np.array([options.steps, options.newton_steps, budget], dtype=np.int64)
+    if z0 is None:
+        guess_code, code, solves, fallbacks, alpha, unpacked, z = _kernels.solve_from_line(
+            bc, heading_bump(p), p.rf, p.nodes, con, ctl, options.tol, history)
+        if guess_code != SOLVED:
+            return _GUESS_FAILURES[guess_code]
+    else:
+        z = z0.copy()
+        code, solves, fallbacks, alpha, unpacked = _kernels.homotopy_unpacked(z, bc, p.rf, con, ctl, options.tol,
+                                                                               history)
+    for _ in range(barrier.reductions if barrier else 0):
+        if not (code == SOLVED and unpacked[-1] <= options.tol):
+            break
+        con[1] /= barrier.reduction_factor
+        reduced = z.copy()
+        ctl_r = np.array([0, barrier.reduction_newton, 0], dtype=np.int64)
+        code_r, solves_r, fallbacks_r, _, unpacked_r = _kernels.homotopy_unpacked(
+            reduced, bc, p.rf, con, ctl_r, options.tol, _no_history(p.nodes))
+        solves, fallbacks = solves + solves_r, fallbacks + fallbacks_r
+        if not (code_r == SOLVED and unpacked_r[-1] <= options.tol):
+            break  # keep the last mu that converged
+        z, unpacked = reduced, unpacked_r
+    return _Run(_STATUS_OF_CODE[code], int(solves), int(fallbacks), float(alpha), unpacked)
 
 
 def solve_approach(
@@ -291,7 +361,7 @@ def solve_approach(
     *,
     nodes: int = 100,
     steps: int = 20,
-    newton_steps: int = 2,
+    newton_steps: int = 6,
     tol: float = 1e-8,
     kappa0: float = 0.0,
     guess: ApproachResult | None = None,
@@ -301,16 +371,16 @@ def solve_approach(
 
     Nondimensional: threshold at the origin, landing along +x, path length ``rf``,
     initial curvature ``kappa0`` (the seed's 0: wings level).
-    ``psi0``'s 2 pi branch selects the turn (see :func:`solve_both_turns`). The cost is
-    ``4 * steps + newton_steps`` linear solves with the Jacobian, whatever the data
-    (:func:`linear_solve_count`).
+    ``psi0``'s 2 pi branch selects the turn (see :func:`solve_both_turns`). The cost is at
+    most ``4 * steps + newton_steps`` linear solves with the Jacobian, whatever the data
+    (:func:`linear_solve_count`): Newton stops at the tolerance.
 
     Examples
     --------
     >>> import math
     >>> res = solve_approach(-1.0, -0.5, 3 * math.pi / 4, 2.0)   # seed Fig. 1
-    >>> res.converged, res.linear_solves
-    (True, 82)
+    >>> res.converged, res.linear_solves <= linear_solve_count()
+    (True, True)
     """
     try:
         options = _options(steps, newton_steps, tol)
@@ -340,6 +410,6 @@ def solve_both_turns(x0: float, y0: float, psi0: float, rf: float, **kwargs) -> 
     )
 
 
-def linear_solve_count(steps: int = 20, newton_steps: int = 2) -> int:
-    """Linear solves with the Jacobian in one solve, known before solving."""
+def linear_solve_count(steps: int = 20, newton_steps: int = 6) -> int:
+    """Most linear solves with the Jacobian of one solve, known before solving."""
     return HomotopyOptions(steps=steps, newton_steps=newton_steps).linear_solves

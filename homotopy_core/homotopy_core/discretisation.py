@@ -5,6 +5,11 @@ optimality (Eq. 27) ``u = -lam1``; costates (Eq. 11)::
 
     d lam1/dr = -lam2,   d lam2/dr = lam3 sin psi - lam4 cos psi,   d lam3/dr = d lam4/dr = 0.
 
+With the limits inside (:mod:`homotopy_core.limits`, the array ``con`` of
+:mod:`homotopy_core._limits`), ``u`` is the saturated input U(lam1) and the bank barrier adds
+``-mu B'(kappa)`` to d lam1/dr; the Jacobian gains dU/dlam1 (for the -1) and -mu B''(kappa)
+entries, on the same pattern plus one entry per node.
+
 The two-point BVP in the eight variables is discretised with the trapezoidal rule on N
 equal intervals (h = rF / N). lam3 and lam4 are constant, so they enter as two scalars
 instead of 2 (N + 1) node values tied by ``lam_{k+1} - lam_k = 0``: an exact reduction of
@@ -47,6 +52,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from . import _linear
+from ._limits import EXPONENT, K_MAX, MU, S_MAX, fill_coefficients, unconstrained
 from .homotopy import SingularSystemError
 from .layout import KAPPA, LAM1, LAM2, N_BC, NODE_VARS, PSI, X, Y, n_equations, n_unknowns, split
 from .problem import ApproachProblem
@@ -59,42 +65,65 @@ def trapezoid_weights(nodes: int, h: float) -> np.ndarray:
     return w
 
 
-def residual(z: np.ndarray, problem: ApproachProblem) -> np.ndarray:
+def saturated_input(lam1: np.ndarray, con: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(U(lam1), dU/dlam1) of the input with the roll-rate saturation (numpy reference)."""
+    s, m = con[S_MAX], con[EXPONENT]
+    if not s < np.inf:
+        return -lam1, np.full_like(lam1, -1.0)
+    q = (lam1 / s) ** m
+    return -lam1 * (1.0 + q) ** (-1.0 / m), -((1.0 + q) ** (-1.0 / m - 1.0))
+
+
+def barrier_terms(kappa: np.ndarray, con: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(mu B'(kappa), mu B''(kappa)) of the bank barrier (numpy reference; NaN outside |kappa| < K)."""
+    k, mu = con[K_MAX], con[MU]
+    if not k < np.inf:
+        return np.zeros_like(kappa), np.zeros_like(kappa)
+    gap = np.where(np.abs(kappa) < k, k * k - kappa * kappa, np.nan)
+    return mu * 2.0 * kappa / gap, mu * 2.0 * (k * k + kappa * kappa) / gap**2
+
+
+def residual(z: np.ndarray, problem: ApproachProblem, con: np.ndarray | None = None) -> np.ndarray:
     """Discretised necessary conditions f(z).
 
     Parameters
     ----------
     z : ndarray, shape (6 (N + 1) + 2,)
     problem : ApproachProblem
+    con : ndarray, shape (4,), optional
+        The limits inside (homotopy_core._limits); default none.
 
     Returns
     -------
     ndarray, shape (6 N + 8,)
     """
+    con = unconstrained() if con is None else con
     n = problem.nodes
     h = problem.rf / n
     zn, (lam3, lam4) = split(z, n)
     kappa, psi, lam1, lam2 = zn[:, KAPPA], zn[:, PSI], zn[:, LAM1], zn[:, LAM2]
     cos_psi, sin_psi = np.cos(psi), np.sin(psi)
     rate = np.empty((n + 1, NODE_VARS))  # right-hand sides of the 6 node ODEs
-    rate[:, KAPPA] = -lam1
+    rate[:, KAPPA] = saturated_input(lam1, con)[0]
     rate[:, PSI] = kappa
     rate[:, X] = cos_psi
     rate[:, Y] = sin_psi
-    rate[:, LAM1] = -lam2
+    rate[:, LAM1] = -lam2 - barrier_terms(kappa, con)[0]
     rate[:, LAM2] = lam3 * sin_psi - lam4 * cos_psi
     intervals = np.diff(zn, axis=0) - 0.5 * h * (rate[:-1] + rate[1:])
     start = zn[0, :N_BC] - (problem.kappa0, problem.psi0, problem.x0, problem.y0)
     return np.concatenate((start, intervals.ravel(), zn[-1, :N_BC]))
 
 
-def jacobian(z: np.ndarray, problem: ApproachProblem) -> sp.csr_array:
+def jacobian(z: np.ndarray, problem: ApproachProblem, con: np.ndarray | None = None) -> sp.csr_array:
     """Sparse Jacobian df/dz, shape (6 N + 8, 6 (N + 1) + 2), assembled from COO triplets.
 
     The reference the compiled kernels are tested against: checked against finite
     differences of :func:`residual`, it checks the structured solver and the costate
     estimate (its lam columns are P of seed Eq. 16). The solver itself never assembles it.
+    ``con`` as in :func:`residual`.
     """
+    con = unconstrained() if con is None else con
     n = problem.nodes
     h = problem.rf / n
     zn, (lam3, lam4) = split(z, n)
@@ -102,11 +131,12 @@ def jacobian(z: np.ndarray, problem: ApproachProblem) -> sp.csr_array:
     cos_psi, sin_psi = np.cos(psi), np.sin(psi)
     # d(rate_row)/d(var) at a node, as (row var, column var, values over nodes).
     local = [
-        (KAPPA, LAM1, np.full(n + 1, -1.0)),
+        (KAPPA, LAM1, saturated_input(zn[:, LAM1], con)[1]),
         (PSI, KAPPA, np.ones(n + 1)),
         (X, PSI, -sin_psi),
         (Y, PSI, cos_psi),
         (LAM1, LAM2, np.full(n + 1, -1.0)),
+        (LAM1, KAPPA, -barrier_terms(zn[:, KAPPA], con)[1]),
         (LAM2, PSI, lam3 * cos_psi + lam4 * sin_psi),
     ]
     rows, cols, vals = [], [], []
@@ -143,9 +173,10 @@ class StructuredSolver:
     LU when shooting would lose accuracy. See the module docstring for the elimination.
     """
 
-    def __init__(self, nodes: int, rf: float) -> None:
+    def __init__(self, nodes: int, rf: float, con: np.ndarray | None = None) -> None:
         self.nodes = nodes
         self.h = rf / nodes
+        self.con = unconstrained() if con is None else con
         self._work = _linear.workspace(nodes)
 
     def solve(self, z: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -168,6 +199,8 @@ class StructuredSolver:
         """
         zn, lam = split(z, self.nodes)
         out = np.empty(n_unknowns(self.nodes))
+        fill_coefficients(np.ascontiguousarray(zn[:, KAPPA]), np.ascontiguousarray(zn[:, LAM1]), self.con,
+                          self._work[5])
         code, _ = _linear.linear_solve(
             np.ascontiguousarray(zn[:, PSI]),
             lam[0],

@@ -5,10 +5,10 @@ solution path (Eq. 15)::
 
     d xi / d alpha = -(df/dxi)^-1 f(xi0),     xi(0) = xi0,   f(xi(1)) = 0.
 
-Integrating it from alpha = 0 to 1 with ``steps`` fixed RK4 steps, then taking
-``newton_steps`` Newton corrections, costs exactly ``4 * steps + newton_steps`` linear
-solves with the Jacobian, whatever the problem data: the computation time is known before
-solving.
+Integrating it from alpha = 0 to 1 with ``steps`` fixed RK4 steps, then taking Newton
+corrections until the residual is below ``tol`` or ``newton_steps`` are used, costs at most
+``4 * steps + newton_steps`` linear solves with the Jacobian, whatever the problem data: the
+computation time is bounded before solving (and the same data give the same iterates).
 """
 
 from __future__ import annotations
@@ -36,7 +36,8 @@ class HomotopyOptions:
     steps : int
         Fixed RK4 steps over alpha in [0, 1] (seed: delta alpha = 0.05, so 20).
     newton_steps : int
-        Newton corrector steps after the integration.
+        Budget of Newton corrector steps after the integration: it stops once the residual
+        is below ``tol`` (a converged solve may use fewer).
     tol : float
         Max-norm of f below which the solve is reported converged. Absolute: f's costate
         rows scale like 1 / L**4 with the length unit L, so state a problem in units where
@@ -45,7 +46,7 @@ class HomotopyOptions:
     """
 
     steps: int = 20
-    newton_steps: int = 2
+    newton_steps: int = 6
     tol: float = 1e-8
 
     def __post_init__(self) -> None:
@@ -56,7 +57,7 @@ class HomotopyOptions:
 
     @property
     def linear_solves(self) -> int:
-        """Linear solves with the Jacobian in one solve: ``4 * steps + newton_steps``."""
+        """Most linear solves with the Jacobian of one solve: ``4 * steps + newton_steps``."""
         return RK4_STAGES * self.steps + self.newton_steps
 
 

@@ -21,6 +21,8 @@ import math
 import numbers
 from dataclasses import dataclass
 
+from .limits import Limits
+
 MIN_NODES = 4
 """Fewest intervals for which the discretisation is meaningful."""
 
@@ -41,6 +43,9 @@ class ApproachProblem:
         Number of intervals N of the discretisation.
     kappa0 : float
         Initial curvature (seed: 0), positive for a left turn.
+    limits : Limits, optional
+        The aircraft's bank and roll-rate limits in the problem's units (constrained planning);
+        a solve puts them inside the necessary conditions only when asked (``barrier``).
     """
 
     x0: float
@@ -49,6 +54,7 @@ class ApproachProblem:
     rf: float
     nodes: int = 100
     kappa0: float = 0.0
+    limits: Limits | None = None
 
     def __post_init__(self) -> None:
         # Accept numpy scalars and whole-number floats; anything else is left as given

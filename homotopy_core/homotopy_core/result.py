@@ -62,7 +62,9 @@ class ApproachResult:
         Boundary-condition errors ``[kappa(0)-kappa0, psi(0)-psi0, x(0)-x0, y(0)-y0,
         kappa(rF), psi(rF), x(rF), y(rF)]``.
     linear_solves : int
-        Linear solves with the Jacobian (one elimination each); fixed by the options alone.
+        Linear solves with the Jacobian (one elimination each) this solve used.
+    linear_solve_bound : int
+        The most it could have used, known from the options before solving.
     costate_solves : int
         Least-squares solves of the costate estimate (seed Eq. 17): 1 on a cold start.
     fallback_solves : int
@@ -74,9 +76,9 @@ class ApproachResult:
         Costates lambda_1..lambda_4 (lambda_3, lambda_4 are constant).
     psi0 : float
         Initial heading of the problem solved (its 2*pi branch selects the turn).
-    history : ndarray, shape (steps + 1, 2, nodes + 1) or None
-        Path ``(x, y)`` at every homotopy step alpha = 0, 1/steps, ..., 1, when recorded;
-        NaN from the step a failed solve stopped at.
+    history : ndarray, shape (rows, 2, nodes + 1) or None
+        Path ``(x, y)`` after every accepted homotopy step (row 0: the guess), when recorded:
+        alpha = 0, 1/steps, ..., 1 with the fixed steps; NaN rows after the last one.
     """
 
     converged: bool
@@ -97,6 +99,7 @@ class ApproachResult:
     lam: np.ndarray
     psi0: float
     history: np.ndarray | None = field(default=None, repr=False)
+    linear_solve_bound: int = 0
 
     @property
     def turn_direction(self) -> int:

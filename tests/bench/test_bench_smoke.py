@@ -69,7 +69,8 @@ def test_quick_run_fig1_solvers_agree(tmp_path_factory: pytest.TempPathFactory) 
 def test_quick_run_fixed_work_and_honest_claims(tmp_path_factory: pytest.TempPathFactory) -> None:
     data = _result(tmp_path_factory)
     runs = data["seed"] + data["envelope"]
-    assert {r["work"] for r in runs if r["solver"] == "homotopy"} == {82}
+    # 20 RK4 steps always (80 linear solves), then Newton until tol within its budget of 2.
+    assert {r["work"] for r in runs if r["solver"] == "homotopy"} <= {80, 81, 82}
     assert not [r for r in data["seed"] if r["wrong"]]
     for r in runs:
         if r["converged"] and not r["wrong"]:

@@ -107,7 +107,8 @@ def test_seed_case_converges_at_fixed_cost(case):
     assert res.residual_norm <= 1e-8
     assert res.bc_error.shape == (8,)
     assert np.abs(res.bc_error).max() <= BC_TOL
-    assert res.linear_solves == linear_solve_count() == 82
+    # bounded work: the 80 RK4 solves, then Newton until the tolerance (the budget is 6)
+    assert 80 <= res.linear_solves <= res.linear_solve_bound == linear_solve_count() == 86
     assert res.costate_solves == 1
     for arr in (res.r, res.kappa, res.psi, res.x, res.y, res.u):
         assert arr.shape == (101,)
@@ -203,7 +204,7 @@ def test_solve_both_turns_passes_options_through():
     pair = solve_both_turns(X0, Y0, PSI_RIGHT, 3.0, nodes=40, steps=10, newton_steps=3)
     for res in pair:
         assert res.r.shape == (41,)
-        assert res.linear_solves == linear_solve_count(10, 3) == 43
+        assert 40 < res.linear_solves <= res.linear_solve_bound == linear_solve_count(10, 3) == 43
 
 
 def test_record_history_runs_from_straight_line_to_solution():
@@ -236,7 +237,7 @@ def test_warm_start_from_a_point_on_the_previous_path():
     cold = solve_approach(*case)
     assert warm.converged and cold.converged
     assert warm.costate_solves == 0 and cold.costate_solves == 1
-    assert warm.linear_solves == cold.linear_solves == 82
+    assert 80 <= warm.linear_solves <= 86 and 80 <= cold.linear_solves <= 86
     assert np.abs(warm.bc_error).max() <= BC_TOL
     for name in ("kappa", "psi", "x", "y", "u"):
         np.testing.assert_allclose(getattr(warm, name), getattr(cold, name), rtol=0, atol=1e-6)
@@ -366,7 +367,7 @@ def test_a_guess_length_scale_that_is_not_positive_is_invalid_input(scale):
 )
 def test_truncated_homotopy_is_not_converged(case):
     """One RK4 step and no Newton step cannot reach 1e-8 (measured |f| = 0.24 to 9e4): the
-    result must say so, with the fixed cost of that option set."""
+    result must say so, with all the work of that option set."""
     res = solve(ApproachProblem(*case), HomotopyOptions(steps=1, newton_steps=0))
     _assert_failed(res, SolveStatus.NOT_CONVERGED)
     assert res.residual_norm > 1e-8
@@ -375,9 +376,20 @@ def test_truncated_homotopy_is_not_converged(case):
 
 
 def test_linear_solve_count_is_known_before_solving():
-    assert linear_solve_count() == 82
+    assert linear_solve_count() == 86 == HomotopyOptions().linear_solves
     assert linear_solve_count(10, 0) == 40
-    assert linear_solve_count(20, 2) == HomotopyOptions().linear_solves
+    assert linear_solve_count(20, 2) == 82
+
+
+def test_newton_stops_at_the_tolerance_or_uses_its_budget():
+    """The same data give the same iterates; a converged solve stops Newton once |f| <= tol,
+    one that does not converge used every Newton step of its budget."""
+    converged = solve_approach(*FIG1)
+    again = solve_approach(*FIG1)
+    assert converged.converged and converged.linear_solves < converged.linear_solve_bound
+    assert again.linear_solves == converged.linear_solves and np.array_equal(again.x, converged.x)
+    short = solve(ApproachProblem(*FIG1), HomotopyOptions(steps=1, newton_steps=2))
+    assert short.status is SolveStatus.NOT_CONVERGED and short.linear_solves == short.linear_solve_bound == 6
 
 
 def test_numpy_scalars_and_whole_floats_are_accepted() -> None:

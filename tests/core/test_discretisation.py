@@ -1,6 +1,7 @@
 """The discretised necessary conditions: residual, Jacobian, structured solve, costate estimate.
 
-Every fast kernel is checked against a slow, obviously-correct reference:
+Every fast kernel is checked against a slow, obviously-correct reference, without and with
+the limits inside the conditions (the bank barrier and the saturated input, ``CON``):
 
 * ``jacobian`` (sparse) against central finite differences of ``residual``;
 * the compiled residual (``_kernels.residual``) against the numpy ``residual``;
@@ -18,7 +19,7 @@ import numpy as np
 import pytest
 import scipy.sparse.linalg as spla
 
-from homotopy_core import _kernels, _linear
+from homotopy_core import _kernels, _limits, _linear
 from homotopy_core.costate import costate_columns, estimate_costates
 from homotopy_core.discretisation import StructuredSolver, jacobian, residual, trapezoid_weights
 from homotopy_core.homotopy import SingularSystemError
@@ -26,6 +27,20 @@ from homotopy_core.layout import KAPPA, LAM1, LAM2, N_GLOBAL, NODE_VARS, PSI, X,
 from homotopy_core.problem import ApproachProblem
 
 NODES = (4, 7, 25, 100)
+CON = np.array([6.0, 0.5, 3.0, 8.0])
+"""Limits inside the conditions (homotopy_core._limits): |kappa| < 6 by a barrier of weight 0.5,
+the input saturated at 3 (the random points' kappa ~ N(0, 2) are clipped inside)."""
+CONS = {"no limits": None, "limits": CON}
+
+
+def _scaled(con: np.ndarray | None, lam_scale: float) -> np.ndarray | None:
+    """CON with the saturation at 3 lam_scale: a saturation far below |lam1| everywhere leaves the
+    input no effect (du/dlam1 ~ (S / lam1)**9) and the system as good as singular."""
+    if con is None:
+        return None
+    scaled = con.copy()
+    scaled[2] *= lam_scale
+    return scaled
 
 
 def _problem(nodes: int, rf: float = 2.0) -> ApproachProblem:
@@ -33,10 +48,11 @@ def _problem(nodes: int, rf: float = 2.0) -> ApproachProblem:
 
 
 def _random_z(rng: np.random.Generator, nodes: int, lam_scale: float = 1.0) -> np.ndarray:
-    """Random point: O(1) states, headings over several turns, costates of size lam_scale."""
+    """Random point: O(1) states, headings over several turns, costates of size lam_scale;
+    |kappa| < 0.95 CON's bank limit."""
     z = np.empty(n_unknowns(nodes))
     zn, glob = split(z, nodes)
-    zn[:, KAPPA] = rng.normal(0.0, 2.0, nodes + 1)
+    zn[:, KAPPA] = np.clip(rng.normal(0.0, 2.0, nodes + 1), -0.95 * CON[0], 0.95 * CON[0])
     zn[:, PSI] = rng.uniform(-2.0 * math.pi, 2.0 * math.pi, nodes + 1)
     zn[:, X] = rng.normal(0.0, 1.0, nodes + 1)
     zn[:, Y] = rng.normal(0.0, 1.0, nodes + 1)
@@ -46,13 +62,13 @@ def _random_z(rng: np.random.Generator, nodes: int, lam_scale: float = 1.0) -> n
     return z
 
 
-def _fd_jacobian(z: np.ndarray, problem: ApproachProblem, step: float) -> np.ndarray:
+def _fd_jacobian(z: np.ndarray, problem: ApproachProblem, step: float, con=None) -> np.ndarray:
     """Dense central-difference Jacobian of residual, column by column."""
     cols = []
     for j in range(z.size):
         e = np.zeros_like(z)
         e[j] = step
-        cols.append((residual(z + e, problem) - residual(z - e, problem)) / (2.0 * step))
+        cols.append((residual(z + e, problem, con) - residual(z - e, problem, con)) / (2.0 * step))
     return np.column_stack(cols)
 
 
@@ -72,7 +88,8 @@ def test_shapes_follow_layout(nodes):
 
 
 @pytest.mark.parametrize("nodes", NODES)
-def test_jacobian_matches_central_differences(nodes):
+@pytest.mark.parametrize("con", CONS.values(), ids=CONS.keys())
+def test_jacobian_matches_central_differences(nodes, con):
     """Central differences with step e have truncation error e**2/6 |f'''| and rounding error
     ~ eps |f| / e. f is linear except for h/2 * (cos, sin, lam3 sin, lam4 cos)(psi), whose third
     derivatives are <= h/2 * (1 + |lam3| + |lam4|) <~ 5, and |f| <~ 30 here, so with e = 1e-5
@@ -82,8 +99,8 @@ def test_jacobian_matches_central_differences(nodes):
     problem = _problem(nodes)
     for _ in range(3):
         z = _random_z(rng, nodes)
-        exact = jacobian(z, problem).toarray()
-        fd = _fd_jacobian(z, problem, 1e-5)
+        exact = jacobian(z, problem, con).toarray()
+        fd = _fd_jacobian(z, problem, 1e-5, con)
         np.testing.assert_allclose(exact, fd, rtol=0.0, atol=1e-7)
 
 
@@ -98,22 +115,36 @@ def test_residual_boundary_rows(nodes):
     np.testing.assert_array_equal(f[-4:], zn[-1, :4])
 
 
+def test_limits_terms():
+    """The saturated input stays below S, is monotone and -lam1 for small lam1; the barrier is odd,
+    positive-definite, and NaN at and beyond the limit."""
+    lam1 = np.linspace(-30.0, 30.0, 121)
+    u = np.array([_limits.saturated(v, CON)[0] for v in lam1])
+    assert np.all(np.abs(u) < CON[2]) and np.all(np.diff(u) < 0.0)
+    assert abs(_limits.saturated(0.3, CON)[0] + 0.3) < 1e-6
+    first, second = _limits.barrier(5.9, CON)
+    assert first > 0.0 and second > 0.0 and _limits.barrier(-5.9, CON)[0] == -first
+    assert math.isnan(_limits.barrier(6.0, CON)[0]) and _limits.barrier(0.0, CON)[0] == 0.0
+
+
 def _relative_error(a: np.ndarray, b: np.ndarray) -> float:
     return float(np.linalg.norm(a - b) / np.linalg.norm(b))
 
 
 @pytest.mark.parametrize("nodes", NODES)
 @pytest.mark.parametrize("lam_scale", [1.0, 1e3])
-def test_structured_solve_matches_sparse_lu(nodes, lam_scale):
+@pytest.mark.parametrize("con", CONS.values(), ids=CONS.keys())
+def test_structured_solve_matches_sparse_lu(nodes, lam_scale, con):
     """The solve (here shooting: the growth stays below the limit) and spsolve agree to
     ~cond(J) eps x growth; cond(J) is 1e5-1e7 here (measured), so the agreement should be
     1e-9 or better (measured 1e-15 to 2e-13)."""
     rng = np.random.default_rng(2000 + nodes)
     problem = _problem(nodes)
-    solver = StructuredSolver(nodes, problem.rf)
+    con = _scaled(con, lam_scale)
+    solver = StructuredSolver(nodes, problem.rf, con)
     for _ in range(3):
         z = _random_z(rng, nodes, lam_scale)
-        jac = jacobian(z, problem)
+        jac = jacobian(z, problem, con)
         b = rng.normal(size=n_equations(nodes))
         ref = spla.spsolve(jac.tocsc(), b)
         got = solver.solve(z, b)
@@ -152,37 +183,44 @@ def test_structured_solve_with_large_values(nodes):
 
 
 @pytest.mark.parametrize("nodes", NODES)
-def test_compiled_residual_matches_numpy_reference(nodes):
+@pytest.mark.parametrize("con", CONS.values(), ids=CONS.keys())
+def test_compiled_residual_matches_numpy_reference(nodes, con):
     rng = np.random.default_rng(500 + nodes)
     problem = ApproachProblem(-0.7, 0.4, -2.0, 1.8, nodes, kappa0=0.6)
+    kernel_con = _limits.unconstrained() if con is None else con
     for lam_scale in (1.0, 1e3):
         z = _random_z(rng, nodes, lam_scale)
         f = np.empty(n_equations(nodes))
         bc = np.array([problem.kappa0, problem.psi0, problem.x0, problem.y0])
-        _kernels.residual(z, bc, problem.rf / nodes, f)
-        ref = residual(z, problem)
+        _kernels.residual(z, bc, problem.rf / nodes, kernel_con, f)
+        ref = residual(z, problem, con)
         np.testing.assert_allclose(f, ref, rtol=0.0, atol=1e-13 * max(1.0, np.abs(ref).max()))
 
 
-def _paths(z: np.ndarray, b: np.ndarray, nodes: int, h: float) -> tuple[np.ndarray | None, np.ndarray, float]:
+def _paths(z: np.ndarray, b: np.ndarray, nodes: int, h: float,
+           con=None) -> tuple[np.ndarray | None, np.ndarray, float]:
     """(shooting answer or None if rejected, pivoted LU answer, growth of the shooting sweeps)."""
     zn, lam = split(z, nodes)
     psi = np.ascontiguousarray(zn[:, PSI])
     sin, cos = np.sin(psi), np.cos(psi)
-    sweep, _, ab, rhs, piv = _linear.workspace(nodes)
+    sweep, _, ab, rhs, piv, coef = _linear.workspace(nodes)
+    if con is not None:
+        _limits.fill_coefficients(np.ascontiguousarray(zn[:, KAPPA]), np.ascontiguousarray(zn[:, LAM1]), con, coef)
     q = np.zeros((2, 2, _linear.NC))
     growth = max(
-        _linear._sweep(sin, cos, lam[0], lam[1], b, h, fwd, sweep[i], q[i]) for i, fwd in enumerate((True, False))
+        _linear._sweep(sin, cos, lam[0], lam[1], coef, b, h, fwd, sweep[i], q[i])
+        for i, fwd in enumerate((True, False))
     )
     shot = np.empty_like(z)
-    ok = _linear.shooting_solve(sin, cos, lam[0], lam[1], b, h, sweep, shot)
+    ok = _linear.shooting_solve(sin, cos, lam[0], lam[1], coef, b, h, sweep, shot)
     lu = np.empty_like(z)
-    assert _linear.band_solve(sin, cos, lam[0], lam[1], b, h, ab, rhs, piv, lu) == _linear.SOLVED
+    assert _linear.band_solve(sin, cos, lam[0], lam[1], coef, b, h, ab, rhs, piv, lu) == _linear.SOLVED
     return (shot if ok else None), lu, growth
 
 
 @pytest.mark.parametrize("nodes", NODES)
-def test_shooting_and_pivoted_lu_each_match_sparse_lu(nodes):
+@pytest.mark.parametrize("con", CONS.values(), ids=CONS.keys())
+def test_shooting_and_pivoted_lu_each_match_sparse_lu(nodes, con):
     """Both paths of the solve on their own, at costates where shooting is accepted. Measured:
     shooting <= 4e-12 relative to spsolve with growth up to 6e5 (lam up to 1e5); the LU as
     in test_structured_solve_matches_sparse_lu."""
@@ -191,8 +229,9 @@ def test_shooting_and_pivoted_lu_each_match_sparse_lu(nodes):
     for lam_scale in (1.0, 1e2, 1e3):
         z = _random_z(rng, nodes, lam_scale)
         b = rng.normal(size=n_equations(nodes))
-        ref = spla.spsolve(jacobian(z, problem).tocsc(), b)
-        shot, lu, growth = _paths(z, b, nodes, problem.rf / nodes)
+        con_s = _scaled(con, lam_scale)
+        ref = spla.spsolve(jacobian(z, problem, con_s).tocsc(), b)
+        shot, lu, growth = _paths(z, b, nodes, problem.rf / nodes, con_s)
         assert growth < _linear.SHOOTING_GROWTH_LIMIT
         assert shot is not None
         assert _relative_error(shot, ref) <= 1e-10
@@ -201,9 +240,10 @@ def test_shooting_and_pivoted_lu_each_match_sparse_lu(nodes):
 
 def test_shooting_error_stays_below_its_growth_bound():
     """The fallback rule's premise: shooting's relative error is <= ~1e-15 x growth (plus
-    rounding), so growth <= SHOOTING_GROWTH_LIMIT keeps it <= 1e-9. Costates from 1 to 1e5
-    sweep the growth from 1 to ~1e7; every accepted answer is checked, and large costates
-    at N = 100 must be rejected (measured growth 1e12 at lam ~ 1e6)."""
+    rounding), so growth <= SHOOTING_GROWTH_LIMIT keeps it <= 1e-5 (a Newton or RK4 direction;
+    the residual is always evaluated exactly). Costates from 1 to 1e6 sweep the growth from 1
+    to ~1e10; every accepted answer is checked, and large costates at N = 100 must be rejected
+    (measured growth 8e12 at lam ~ 3e6)."""
     rng = np.random.default_rng(9)
     nodes = 100
     problem = _problem(nodes)
@@ -216,7 +256,7 @@ def test_shooting_error_stays_below_its_growth_bound():
         if shot is not None:
             assert _relative_error(shot, ref) <= 1e-15 * growth + 1e-12
     z = _random_z(rng, nodes)
-    z[-N_GLOBAL:] = (1e6, -7e5)
+    z[-N_GLOBAL:] = (3e6, -2.1e6)
     _, _, growth = _paths(z, rng.normal(size=n_equations(nodes)), nodes, problem.rf / nodes)
     assert growth > _linear.SHOOTING_GROWTH_LIMIT
 
@@ -229,7 +269,7 @@ def test_large_costates_take_the_pivoted_lu():
     work = _linear.workspace(nodes)
     b = rng.normal(size=n_equations(nodes))
     out = np.empty(n_unknowns(nodes))
-    for lam, expect_fallback in (((3.0, -2.0), False), ((1e6, -7e5), True)):
+    for lam, expect_fallback in (((3.0, -2.0), False), ((3e6, -2.1e6), True)):
         z = _random_z(rng, nodes)
         z[-N_GLOBAL:] = lam
         zn, glob = split(z, nodes)

@@ -27,7 +27,7 @@ from homotopy_core import (
 from homotopy_core.discretisation import residual
 from homotopy_core.layout import KAPPA, LAM1, LAM2, PSI, X, Y, n_unknowns, split
 
-FIXED_SOLVES = linear_solve_count()  # 82 with the defaults
+BOUND = linear_solve_count()  # 86 with the defaults: 80 RK4 solves, at most 6 Newton
 BC_TOL = 1e-8
 TOL = 1e-8
 
@@ -78,10 +78,11 @@ def _check_honest(res: ApproachResult, case: tuple[float, float, float, float]) 
         assert isinstance(res.message, str) and res.message.strip()
         if res.status is SolveStatus.NOT_CONVERGED:
             assert not res.residual_norm <= TOL
-    if res.status in (SolveStatus.SUCCESS, SolveStatus.NOT_CONVERGED):
-        assert res.linear_solves == FIXED_SOLVES  # ran to completion: exactly the advertised work
-    else:
-        assert 0 <= res.linear_solves <= FIXED_SOLVES
+    assert res.linear_solve_bound == BOUND and 0 <= res.linear_solves <= BOUND  # never beyond the bound
+    if res.status is SolveStatus.NOT_CONVERGED:
+        assert res.linear_solves == BOUND  # ran to completion: Newton used its whole budget
+    elif res.status is SolveStatus.SUCCESS:
+        assert res.linear_solves >= BOUND - 6
 
 
 @PROPERTY_SETTINGS
@@ -103,14 +104,17 @@ def test_other_turn_branch_is_honest_too(d, theta, psi0, k):
 @PROPERTY_SETTINGS
 @given(distance, bearing, heading, factor, st.sampled_from([(5, 1), (10, 0), (20, 2), (40, 3)]))
 def test_work_depends_on_the_options_only(d, theta, psi0, k, options):
-    """Any option set: the completed solves use exactly 4 * steps + newton_steps linear solves."""
+    """Any option set: the work is bounded by 4 * steps + newton_steps linear solves, known
+    before solving; a solve that does not converge used all of it."""
     steps, newton = options
     case = _case(d, theta, psi0, k)
     res = solve_approach(*case, nodes=50, steps=steps, newton_steps=newton)
-    if res.status in (SolveStatus.SUCCESS, SolveStatus.NOT_CONVERGED):
-        assert res.linear_solves == linear_solve_count(steps, newton) == 4 * steps + newton
-    else:
-        assert res.linear_solves <= linear_solve_count(steps, newton)
+    assert res.linear_solve_bound == linear_solve_count(steps, newton) == 4 * steps + newton
+    assert res.linear_solves <= res.linear_solve_bound
+    if res.status is SolveStatus.NOT_CONVERGED:
+        assert res.linear_solves == res.linear_solve_bound
+    elif res.status is SolveStatus.SUCCESS:
+        assert res.linear_solves >= 4 * steps
     assert res.converged == (res.status is SolveStatus.SUCCESS)
 
 

@@ -23,5 +23,5 @@ def test_every_seeded_state_has_a_converged_turn_direction() -> None:
         if not (pair.right.converged or pair.left.converged):
             failures.append((bearing, psi0, factor, pair.right.message, pair.left.message))
         for res in pair:
-            assert res.linear_solves == 82 or not res.converged
+            assert 80 <= res.linear_solves <= res.linear_solve_bound == 86 or not res.converged
     assert not failures, f"{len(failures)}/{SAMPLES} states with no converged branch: {failures[:3]}"
