@@ -20,7 +20,7 @@ homotopy_guidance:
     turn: auto                    # auto | left | right
     solver:
       nodes: 100                  # discretisation nodes (configure-time only)
-      steps: 20                   # homotopy steps per solve
+      steps: 10                   # RK4 steps over alpha per homotopy solve (the paper: 20; README)
     command_rate: 20.0            # bank_command rate (Hz, configure-time only)
     replan_period: 1.0            # s
     input_timeout: 1.0            # s; older input is STALE (wings level)

@@ -26,6 +26,7 @@ class GuidanceConfig:
     runway_y: float = default("runway_y")
     runway_course: float = default("runway_course")
     runway_elevation: float = default("runway_elevation")
+    arrival_height: float = default("arrival_height")
     runway_latitude: float = default("runway_latitude")
     runway_longitude: float = default("runway_longitude")
     runway_heading_deg: float = default("runway_heading_deg")
@@ -34,8 +35,13 @@ class GuidanceConfig:
     downrange_mode: str = default("downrange_mode")
     downrange_length: float = default("downrange_length")
     glide_ratio: float = default("glide_ratio")
+    induced_share: float = default("induced_share")
+    reserve: float = default("reserve")
+    final_length: float = default("final_length")
+    final_min_height: float = default("final_min_height")
     max_bank: float = default("max_bank")
     max_roll_rate: float = default("max_roll_rate")
+    planning_margin: float = default("planning_margin")
     turn: str = default("turn")
     nodes: int = default("nodes")
     steps: int = default("steps")
@@ -52,7 +58,15 @@ class GuidanceConfig:
             reason = BY_FIELD[f.name].check(getattr(self, f.name))
             if reason:
                 return reason
+        if not self.planning_margin < self.max_bank:
+            return (f"limits.planning_margin {self.planning_margin:g} rad must be below limits.max_bank "
+                    f"{self.max_bank:g} rad")
         return self._runway_reason()
+
+    @property
+    def planning_bank(self) -> float:
+        """The bank limit plans are made with [rad]: ``max_bank - planning_margin``."""
+        return self.max_bank - self.planning_margin
 
     def _runway_reason(self) -> str:
         given = [name for name in RUNWAY_GEODETIC if math.isfinite(getattr(self, name))]
@@ -81,8 +95,8 @@ class GuidanceConfig:
 
 
 GEOMETRY_FIELDS = (
-    "runway_x", "runway_y", "runway_course", "runway_elevation", *RUNWAY_GEODETIC, "downrange_mode",
-    "downrange_length", "glide_ratio",
+    "runway_x", "runway_y", "runway_course", "runway_elevation", *RUNWAY_GEODETIC, "arrival_height", "downrange_mode",
+    "downrange_length", "glide_ratio", "induced_share", "reserve", "final_length",
 )
 """GuidanceConfig fields that say where a plan ends and how long it is: changing one obsoletes the plan in force."""
 

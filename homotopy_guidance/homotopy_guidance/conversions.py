@@ -23,8 +23,12 @@ from rosgraph_msgs.msg import Clock
 from .planner import Command, Plan, StateSample, Status
 
 NANOSECONDS = 1_000_000_000
-PATH_ARRAYS = ("arc_length", "x", "y", "heading", "curvature", "curvature_rate", "bank_angle")
+PATH_ARRAYS = ("arc_length", "x", "y", "heading", "curvature", "curvature_rate", "bank_angle", "height", "air_x",
+               "air_y")
 """The per-sample arrays of ApproachPath (same names in :class:`~homotopy_guidance.planner.Plan`)."""
+SOURCES = {"homotopy": ApproachPath.SOURCE_HOMOTOPY, "geometric": ApproachPath.SOURCE_GEOMETRIC}
+"""Plan.source -> ApproachPath.source (SOURCE_NAMES is the inverse)."""
+SOURCE_NAMES = {value: name for name, value in SOURCES.items()}
 
 # Diagnostic level for each guidance status (see the README's "safe behaviours").
 DIAGNOSTIC_LEVELS = {
@@ -133,12 +137,16 @@ def approach_path(attempt: Plan, in_force: Plan | None) -> ApproachPath:
     """ApproachPath: the latest attempt's outcome around the geometry of the plan in force.
 
     ``header.stamp`` (stamp of the state the attempt planned from), ``status``, ``message``,
-    ``solve_time``, ``residual_norm`` and ``linear_solves`` describe the latest attempt;
-    ``downrange``, ``cost``, ``turn_direction`` and the arrays are the plan in force (empty
-    arrays, NaN downrange and cost when there is none).
+    ``solve_time``, ``residual_norm``, ``linear_solves``, ``linear_solve_bound``,
+    ``shortest_downrange``, ``path_margin`` and ``height_margin`` describe the latest attempt;
+    ``downrange``, ``cost``, ``turn_direction``, ``source``, ``final_length``, ``wind`` and the
+    arrays are the plan in force (empty arrays, NaN downrange and cost when there is none).
     """
     msg = ApproachPath(status=int(attempt.status), message=attempt.message, solve_time=float(attempt.solve_time),
-                       residual_norm=float(attempt.residual_norm), linear_solves=int(attempt.linear_solves))
+                       residual_norm=float(attempt.residual_norm), linear_solves=int(attempt.linear_solves),
+                       linear_solve_bound=int(attempt.linear_solve_bound),
+                       shortest_downrange=float(attempt.shortest), path_margin=float(attempt.path_margin),
+                       height_margin=float(attempt.height_margin))
     msg.header.stamp = to_stamp(max(attempt.stamp, 0.0))
     msg.header.frame_id = attempt.frame_id
     msg.downrange, msg.cost = math.nan, math.nan
@@ -146,6 +154,9 @@ def approach_path(attempt: Plan, in_force: Plan | None) -> ApproachPath:
         msg.header.frame_id = in_force.frame_id
         msg.downrange, msg.cost = float(in_force.downrange), float(in_force.cost)
         msg.turn_direction = int(in_force.turn_direction)
+        msg.source = SOURCES[in_force.source]
+        msg.final_length = float(in_force.final_length)
+        msg.wind.x, msg.wind.y = float(in_force.wind[0]), float(in_force.wind[1])
         for name in PATH_ARRAYS:
             setattr(msg, name, array.array("d", getattr(in_force, name).astype(float).tobytes()))
     return msg
@@ -157,14 +168,19 @@ def plan_of_message(msg: ApproachPath) -> Plan:
     return Plan(status=Status(msg.status), message=msg.message, frame_id=msg.header.frame_id,
                 stamp=to_seconds(msg.header.stamp), downrange=msg.downrange, cost=msg.cost,
                 residual_norm=msg.residual_norm, linear_solves=msg.linear_solves, solve_time=msg.solve_time,
-                turn_direction=msg.turn_direction, **arrays)
+                turn_direction=msg.turn_direction, source=SOURCE_NAMES[msg.source],
+                linear_solve_bound=msg.linear_solve_bound, shortest=msg.shortest_downrange,
+                height_margin=msg.height_margin, final_length=msg.final_length, wind=(msg.wind.x, msg.wind.y),
+                **arrays)
 
 
 def nav_path(plan: Plan, stamp: Time, z: float = 0.0) -> Path:
-    """nav_msgs/Path of a plan (poses at height ``z``, orientation = path heading)."""
+    """nav_msgs/Path of a plan: poses at the planned height (``z`` for a plan without one), orientation =
+    path heading."""
     msg = Path()
     msg.header.stamp, msg.header.frame_id = stamp, plan.frame_id
-    for x, y, heading in zip(plan.x.tolist(), plan.y.tolist(), plan.heading.tolist(), strict=True):
+    heights = plan.height.tolist() if len(plan.height) == len(plan.x) else [z] * len(plan.x)
+    for x, y, heading, z in zip(plan.x.tolist(), plan.y.tolist(), plan.heading.tolist(), heights, strict=True):
         pose = PoseStamped()
         pose.header = msg.header
         pose.pose.position.x, pose.pose.position.y, pose.pose.position.z = x, y, z
@@ -177,14 +193,15 @@ def bank_command(cmd: Command, stamp: Time, frame_id: str) -> BankCommand:
     """BankCommand; a NaN remaining downrange (no plan) is sent as 0."""
     msg = BankCommand(status=int(cmd.status), bank_angle=float(cmd.bank_angle), bank_rate=float(cmd.bank_rate),
                       remaining_downrange=float(cmd.remaining_downrange) if math.isfinite(cmd.remaining_downrange)
-                      else 0.0)
+                      else 0.0, height_margin=float(cmd.height_margin))
     msg.header.stamp, msg.header.frame_id = stamp, frame_id
     return msg
 
 
 def command_of_message(msg: BankCommand) -> Command:
     """A Command carrying what a bank_command message says (inverse of bank_command; no cross track)."""
-    return Command(Status(msg.status), msg.bank_angle, msg.bank_rate, msg.remaining_downrange)
+    return Command(Status(msg.status), msg.bank_angle, msg.bank_rate, msg.remaining_downrange,
+                   height_margin=msg.height_margin)
 
 
 def _number(value: float, fmt: str) -> str:
@@ -203,6 +220,11 @@ def diagnostics(name: str, stamp: Time, cmd: Command, attempt: Plan | None, inpu
         "solve time [s]": _number(attempt.solve_time, ".6f") if attempt else "nan",
         "residual norm": _number(attempt.residual_norm, ".3e") if attempt else "nan",
         "linear solves": str(attempt.linear_solves) if attempt else "0",
+        "linear solve bound": str(attempt.linear_solve_bound) if attempt else "0",
+        "shortest downrange [m]": _number(attempt.shortest, ".1f") if attempt else "nan",
+        "path margin [m]": _number(attempt.path_margin, ".1f") if attempt else "nan",
+        "height margin [m]": _number(attempt.height_margin, ".1f") if attempt else "nan",
+        "plan source": attempt.source if attempt and attempt.flyable else "",
         "turn": str(attempt.turn_direction) if attempt else "0",
         "downrange [m]": _number(attempt.downrange, ".1f") if attempt else "nan",
         "cross track [m]": _number(cmd.cross_track, ".1f"),

@@ -13,7 +13,10 @@ Frames (REP-103):
 - **NED** (JSBSim, most autopilots): x north, y east, z down; headings clockwise from north,
   so ``psi_ENU = pi/2 - psi_NED`` (the same formula both ways).
 - **Geodetic**: WGS-84 latitude and longitude in degrees, height above the ellipsoid in
-  metres. The local ENU frame is the tangent plane at a geodetic origin.
+  metres. The local ENU frame is the tangent plane at a geodetic origin; its *level* variant
+  (the simulators' ground is flat in it) measures z along the geodetic normal instead
+  (:func:`enu_to_geodetic_level`). A direction in the local NED frame at a point (JSBSim's
+  velocities, the wind) is rotated onto the ENU axes at the origin by :func:`ned_to_enu_at`.
 """
 
 from __future__ import annotations
@@ -169,6 +172,42 @@ def enu_to_geodetic(east: float, north: float, up: float, origin: GeodeticPoint)
     """The geodetic point at (east, north, up) of the tangent plane at ``origin`` (inverse of geodetic_to_enu)."""
     d = _enu_rotation(origin).T @ np.array([east, north, up])
     return ecef_to_geodetic(geodetic_to_ecef(origin) + d)
+
+
+def ned_to_enu_at(north: float, east: float, down: float, p: GeodeticPoint,
+                  origin: GeodeticPoint) -> tuple[float, float, float]:
+    """A vector in the local NED frame at ``p`` -> (east, north, up) on the ENU axes of the tangent
+    plane at ``origin`` (the two frames differ by the meridian convergence and the Earth's curvature)."""
+    e, n, u = _enu_rotation(origin) @ (_enu_rotation(p).T @ np.array([east, north, -down]))
+    return float(e), float(n), float(u)
+
+
+def enu_to_ned_at(east: float, north: float, up: float, p: GeodeticPoint,
+                  origin: GeodeticPoint) -> tuple[float, float, float]:
+    """A vector on the ENU axes at ``origin`` -> (north, east, down) in the local NED frame at ``p``
+    (inverse of ned_to_enu_at)."""
+    e, n, u = _enu_rotation(p) @ (_enu_rotation(origin).T @ np.array([east, north, up]))
+    return float(n), float(e), float(-u)
+
+
+def enu_to_geodetic_level(x: float, y: float, z: float, origin: GeodeticPoint) -> GeodeticPoint:
+    """The geodetic point of the *level* ENU point (x, y, z): on the geodetic normal through the
+    tangent-plane point (x, y, 0) at ``origin``, at height ``origin.height + z`` above the ellipsoid.
+
+    So the ground at height z is flat in (x, y, z), as the planner assumes, instead of falling
+    away from the tangent plane (7.8 m at 10 km).
+    """
+    foot = enu_to_geodetic(x, y, 0.0, origin)
+    return GeodeticPoint(foot.latitude, foot.longitude, origin.height + z)
+
+
+def geodetic_to_enu_level(p: GeodeticPoint, origin: GeodeticPoint) -> tuple[float, float, float]:
+    """(x, y, z) of ``p`` in the level ENU frame at ``origin`` (inverse of enu_to_geodetic_level):
+    where p's geodetic normal meets the tangent plane, and p's height above the origin's datum."""
+    a = geodetic_to_enu(GeodeticPoint(p.latitude, p.longitude, origin.height), origin)
+    b = geodetic_to_enu(GeodeticPoint(p.latitude, p.longitude, origin.height + 1.0), origin)
+    s = -a[2] / (b[2] - a[2])  # the normal is linear in height: a + s (b - a) has up = 0
+    return a[0] + s * (b[0] - a[0]), a[1] + s * (b[1] - a[1]), p.height - origin.height
 
 
 def true_heading_to_course(heading_deg: float) -> float:

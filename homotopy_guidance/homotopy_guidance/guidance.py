@@ -9,6 +9,7 @@ from __future__ import annotations
 import math
 import threading
 from collections.abc import Callable
+from dataclasses import replace
 
 from .config import Settings, same_geometry
 from .planner import Command, Plan, Planner, StateSample, Status, progress, state_reason
@@ -106,7 +107,8 @@ class Guidance:
             return s if progress(plan, s.x, s.y)[2] > self.planner.cfg.replan_deviation else None
 
     def plan(self, s: StateSample, now: float) -> Plan:
-        """Plan from ``s`` (slow: call from a worker); the plan is put in force if OK."""
+        """Plan from ``s`` (slow: call from a worker); the plan is put in force if OK, or if it is the
+        best-effort path of a state short of energy (INFEASIBLE with a path to fly)."""
         with self._lock:
             previous, planner, geometry = self.plan_in_force, self.planner, self._geometry
             self._planned_sample, self._planned_at = s, now
@@ -115,7 +117,7 @@ class Guidance:
             if geometry != self._geometry:
                 return p  # made for the runway or downrange before a change
             self.last_attempt = p
-            if p.ok:
+            if p.flyable:
                 self.plan_in_force = p
         return p
 
@@ -134,9 +136,9 @@ class Guidance:
             return Command(Status.STALE, 0.0, 0.0, math.nan)
         c = planner.command(plan, s)
         if rejected:
-            return Command(Status.INVALID_INPUT, c.bank_angle, c.bank_rate, c.remaining_downrange, c.cross_track)
+            return replace(c, status=Status.INVALID_INPUT)
         if c.status is Status.OK and attempt is not None and not attempt.ok:
-            return Command(attempt.status, c.bank_angle, c.bank_rate, c.remaining_downrange, c.cross_track)
+            return replace(c, status=attempt.status)
         return c
 
     def input_age(self, now: float) -> float:

@@ -10,9 +10,13 @@ on its own thread and publishes the results. Run it with::
 Threads: a SingleThreadedExecutor runs the input subscriptions, the command and diagnostics
 timers, the lifecycle and parameter services and the ``plan_approach`` service (callback
 groups as for a multi-threaded executor: the default one, mutually exclusive, and another for
-the service); planning runs on a dedicated thread woken by each accepted sample, which plans
-only the latest sample (``Guidance.due``), so a slow solve never queues stale work and never
-delays the command timer. (rclpy's MultiThreadedExecutor busy-waits on ready callbacks of a
+the service); planning runs on a dedicated thread, which plans only the latest sample
+(``Guidance.due``), so a slow solve never queues stale work and never delays the command timer.
+It is woken by each accepted sample, by the command timer when a plan has become due by time
+alone (``replan_period`` over, the timer being the one callback that runs on every tick of the
+clock, sim time too), and otherwise every ``PlanningWorker`` idle period (0.5 s real time):
+before the command timer woke it, every time-triggered replan under a fast sim clock waited for
+that idle wake-up, up to 0.5 s of real time each. (rclpy's MultiThreadedExecutor busy-waits on ready callbacks of a
 busy mutually exclusive group: at 100 Hz of input its main thread took most of a core and
 the GIL, the node dropped up to half of its input and bank_command stalled for up to 2.5 s;
 tests/ros/test_reliability.py, docs/soak.md.)
@@ -67,7 +71,8 @@ def descriptor(p: Param) -> ParameterDescriptor:
 
 
 class PlanningWorker:
-    """A thread that plans the latest due sample whenever it is woken (and at least every idle period)."""
+    """A thread that plans the latest due sample whenever it is woken (and at least every idle period):
+    by an accepted sample or by the command timer (module docstring)."""
 
     def __init__(self, guidance: Guidance, now: Callable[[], float], on_plan: Callable[[Plan], None],
                  on_error: Callable[[str], None], idle_period: float = 0.5) -> None:
@@ -78,7 +83,7 @@ class PlanningWorker:
         self._thread.start()
 
     def wake(self) -> None:
-        """A new sample was accepted: look at it as soon as the current solve (if any) ends."""
+        """A sample was accepted or a plan became due: look as soon as the current solve (if any) ends."""
         self._wake.set()
 
     def stop(self) -> None:
@@ -185,7 +190,9 @@ class GuidanceNode(Node):
         self._settings = settings
         self._guidance = build_guidance(settings)
         self._create_interfaces(settings)
-        self.get_logger().info(f"configured: {settings.guidance}")
+        planner = self._guidance.planner
+        self.get_logger().info(f"configured: {settings.guidance}; a plan takes at most "
+                               f"{planner.solve_bound(warm=False)} linear solves ({planner.solve_bound()} replanning)")
         return super().on_configure(state)
 
     def on_activate(self, state: State) -> TransitionCallbackReturn:
@@ -302,9 +309,12 @@ class GuidanceNode(Node):
         if not self._active:  # a tick already taken by the executor when deactivate ran
             return
         now = self.get_clock().now()
-        cmd = self._guidance.command(now.nanoseconds * 1e-9)
+        t = now.nanoseconds * 1e-9
+        cmd = self._guidance.command(t)
         self._bank_command_pub.publish(
             conversions.bank_command(cmd, now.to_msg(), self._settings.guidance.frame_id))
+        if self._guidance.due(t) is not None:  # replan_period over: plan now, not at the idle wake-up
+            self._worker.wake()
         if cmd.status != self._command_status:  # e.g. STALE: not up to a DIAGNOSTICS_PERIOD later
             self._command_status = cmd.status
             self._publish_diagnostics()
@@ -313,7 +323,7 @@ class GuidanceNode(Node):
         """Worker thread: publish the outcome of a planning attempt."""
         in_force = self._guidance.plan_in_force
         self._approach_path_pub.publish(conversions.approach_path(attempt, in_force))
-        if attempt.ok:
+        if attempt.flyable:
             stamp = self.get_clock().now().to_msg()
             elevation = self._settings.guidance.runway_elevation
             self._path_pub.publish(conversions.nav_path(attempt, stamp, elevation))

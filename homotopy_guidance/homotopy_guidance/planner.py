@@ -23,8 +23,10 @@ import numpy as np
 
 import homotopy_core as hc
 
+from . import energy
 from .config import GuidanceConfig
-from .frames import polyline_progress
+from .energy import GlideModel
+from .frames import polyline_progress, wrap_angle
 
 
 class Status(enum.IntEnum):
@@ -81,12 +83,51 @@ class Plan:
     bank_rate: np.ndarray = field(default_factory=_empty)
     result: hc.ApproachResult | None = field(default=None, repr=False)
     """Nondimensional solution, kept for warm starts."""
+    stage: str = ""
+    """The planning stage that solved it (homotopy_core.planning: with the limits inside or not)."""
     length: float = math.nan
     """Reference length (m) of ``result``."""
+    source: str = "homotopy"
+    """Where the path comes from: ``homotopy`` (the optimum of the necessary conditions) or
+    ``geometric`` (the flyable fallback path, when the homotopy gave none)."""
+    linear_solve_bound: int = 0
+    """Worst-case linear solves of this plan, known before solving (``linear_solves`` is what it used)."""
+    shortest: float = math.nan
+    """D (m): the Dubins length of the shortest path with the limits' turn radius to the final point,
+    plus the final: a lower bound on any flyable path; NaN when not computed (invalid input)."""
+    height: np.ndarray = field(default_factory=_empty)
+    """Planned height (m, the frame's z) at each sample, by the glide model."""
+    height_margin: float = math.nan
+    """Planned height over the threshold above ``runway.arrival_height`` (m of height; + = surplus):
+    the reserve for a gliding plan, negative when short of energy."""
+    height_to_spend: float = math.nan
+    """Energy height (m) the path spends in glide mode (NaN in fixed mode)."""
+    final_length: float = 0.0
+    """Length of the stabilised final at the end of the path (m)."""
+    air_x: np.ndarray = field(default_factory=_empty)
+    air_y: np.ndarray = field(default_factory=_empty)
+    """Position of each sample relative to the air mass (m, ENU): x, y less wind * t (x, y in still air)."""
+    wind: tuple[float, float] = (0.0, 0.0)
+    """Air-mass velocity the plan was made for (m/s, ENU east and north, blowing toward)."""
 
     @property
     def ok(self) -> bool:
         return self.status is Status.OK
+
+    @property
+    def best_effort(self) -> bool:
+        """INFEASIBLE, short of energy, with the shortest flyable path toward the threshold to fly."""
+        return self.status is Status.INFEASIBLE and len(self.x) > 0
+
+    @property
+    def flyable(self) -> bool:
+        """A path to fly: an OK plan or the best-effort one."""
+        return self.ok or self.best_effort
+
+    @property
+    def path_margin(self) -> float:
+        """Downrange - D (m of path): how much longer than the shortest flyable path the plan is."""
+        return self.downrange - self.shortest
 
 
 @dataclass(frozen=True)
@@ -99,6 +140,8 @@ class Command:
     remaining_downrange: float
     cross_track: float = math.nan
     """Distance from the plan (m)."""
+    height_margin: float = math.nan
+    """The plan in force's height margin (m of height; + = surplus)."""
 
 
 def state_reason(s: StateSample, cfg: GuidanceConfig) -> str:
@@ -124,23 +167,19 @@ def speed(s: StateSample, cfg: GuidanceConfig) -> float:
 
 
 def initial_curvature(s: StateSample, cfg: GuidanceConfig) -> float:
-    """Curvature (1/m) the aircraft is flying now, from its bank (clamped to the limit).
+    """Curvature (1/m) the aircraft is flying now, from its bank (clamped to the planning limit).
 
     A plan starts from it, so a replan mid-turn continues the turn instead of commanding
     wings level (seed Eq. 18 inverted).
     """
-    bank = min(max(s.bank, -cfg.max_bank), cfg.max_bank)
+    bank = min(max(s.bank, -cfg.planning_bank), cfg.planning_bank)
     return hc.curvature_from_bank(bank, speed(s, cfg))
 
 
 def downrange_for(s: StateSample, cfg: GuidanceConfig, previous: Plan | None) -> float:
-    """Path length to fly from this state (m).
-
-    ``glide``: the glide ratio x the height above the runway. ``fixed``: the configured length for
-    the first plan, then what remains of the plan in force at the aircraft's progress.
-    """
-    if cfg.downrange_mode == "glide":
-        return cfg.glide_ratio * (s.z - cfg.runway_elevation)
+    """Path length to fly from this state in ``fixed`` mode (m): the configured length for the first
+    plan, then what remains of the plan in force at the aircraft's progress. (``glide`` mode
+    finds the length from the energy: :meth:`Planner.plan`.)"""
     if previous is not None and previous.ok:
         return progress(previous, s.x, s.y)[1]
     return cfg.downrange_length
@@ -152,128 +191,348 @@ def progress(plan: Plan, x: float, y: float) -> tuple[float, float, float]:
     return s, float(plan.downrange - s), off
 
 
+GEOMETRIC_MESSAGE = "ok: geometric fallback (the homotopy gave no verified path within the limits)"
+"""Message of a plan from the geometric fallback (``source = "geometric"``)."""
+MESSAGE_CANDIDATES = 4
+"""Candidates named in the message of a failed plan."""
+ENERGY_ITERATIONS = 3
+"""Most re-solves of the path length in glide mode (:meth:`Planner.plan`)."""
+LENGTH_TOL = 1e-4
+"""Relative change of the path length below which the energy balance has converged."""
+BEST_EFFORT_SLACKS = (1e-9, 1e-3)
+"""The geometric best-effort path is the first of these fractions longer than the shortest
+continuous-curvature one that is built (lengths just above the shortest may have no word)."""
+BEST_EFFORT_MAX = 1.25
+"""No best-effort path longer than this times D: a longer one is a loop, which only loses height."""
+SHORTEST_CORE = 1e-6
+"""Least path length to the final point given to the core (units of the distance to it), far below D."""
+ON_FINAL_CORRIDOR = 0.2
+"""Half-width of the final's corridor, as a share of ``final.length`` (:meth:`Planner._on_final`)."""
+ON_FINAL_HEADING = math.radians(45.0)
+"""Largest heading off the runway course (rad) of an aircraft on the final (:meth:`Planner._on_final`)."""
+ON_FINAL_NOTE = "; on the final: the plan in force is kept (no replan inside final.length)"
+"""Appended to the message of the plan in force when a state on the final keeps it."""
+BEST_EFFORT_EXCESS = 0.02
+"""The planner's best-effort path is this fraction longer than D."""
+
+
+@dataclass(frozen=True)
+class Goal:
+    """Where a plan ends and what it may spend (SI; :mod:`homotopy_guidance.energy`)."""
+
+    final: float
+    """Length of the stabilised final (m), part of the path."""
+    length: float
+    """Path length (m), the final included (in glide mode, the first guess)."""
+    height: float = math.nan
+    """Energy height the plan may spend (m); NaN in fixed mode."""
+    speed_height: float = 0.0
+    """(V_state**2 - V**2) / (2 g) (m): speed to be turned into height along the path."""
+
+    @property
+    def gliding(self) -> bool:
+        return math.isfinite(self.height)
+
+
 class Planner:
-    """Plans approaches and computes bank commands for one validated configuration."""
+    """Plans approaches and computes bank commands for one validated configuration.
+
+    A plan (:meth:`plan`) is the lowest-cost candidate of :func:`homotopy_core.planning.plan`
+    (the bound D, the seed's homotopy on the turn branches and those with extra whole turns, the
+    limits inside the optimisation from a flyable path) that passes the independent check
+    :func:`homotopy_core.verify.verify_path` on the published ENU arrays; if none does, the
+    geometric fallback (:func:`homotopy_core.geometric.flyable_path`, flagged
+    ``source = "geometric"``) if it passes the same check. So an OK plan is always verified, and
+    a state with a downrange below D is INFEASIBLE with D, at no solve.
+
+    The path ends on a stabilised final (``final.length``, :func:`energy.final_length`), planned
+    with the bank limit less ``limits.planning_margin``. In glide mode the path length spends the
+    energy height above the arrival height and the reserve by the glide model
+    (:class:`energy.GlideModel`, turns included): a fixed-point iteration of warm-started
+    re-solves of the length (:func:`homotopy_core.resize`, at most :data:`ENERGY_ITERATIONS`).
+    Without the energy for the shortest flyable path the plan is INFEASIBLE, "short by X m of
+    height", and carries the best-effort path: the shortest flyable path toward the threshold (the
+    planner's path D (1 + :data:`BEST_EFFORT_EXCESS`) long, else the shortest geometric one, never a
+    loop). On the final (closer to the threshold along the centreline than ``final.length``, near it and
+    heading along the runway: :meth:`_on_final`) the plan in force is kept: a replan there would spend
+    a surplus in S-turns near the ground. Below ``final.min_height`` no new plan is made.
+    """
 
     def __init__(self, cfg: GuidanceConfig) -> None:
         reason = cfg.invalid_reason()
         if reason:
             raise ValueError(reason)
         self.cfg = cfg
-        self.options = hc.HomotopyOptions(steps=cfg.steps)
+        self.glide = GlideModel(cfg.glide_ratio, cfg.induced_share)
+        self.options = hc.PlanOptions(homotopy=hc.HomotopyOptions(steps=cfg.steps),
+                                      limits_homotopy=hc.HomotopyOptions(steps=cfg.steps))
 
     def warm_up(self) -> None:
-        """Compile and exercise the solver at the configured size before real use."""
+        """Compile and exercise the solver at the configured size before real use (both methods)."""
         hc.warm_up(self.cfg.nodes)
-        hc.solve(hc.ApproachProblem(-1.0, -0.5, 2.0, 2.0, self.cfg.nodes), self.options)
+
+    def solve_bound(self, turn: str = "", warm: bool = True) -> int:
+        """Most linear solves of one :meth:`plan`, known before solving."""
+        turn = turn or self.cfg.turn
+        bound = hc.plan_bound(self.options, turn, warm)
+        return bound + (self._balance_bound(turn) if self.cfg.downrange_mode == "glide" else 0)
+
+    def _balance_bound(self, turn: str) -> int:
+        """Most linear solves of the energy balance (:meth:`_balance`): its re-solves and one cold plan."""
+        return ENERGY_ITERATIONS * hc.resize_bound(self.options) + hc.plan_bound(self.options, turn, warm=False)
 
     def plan(self, s: StateSample, previous: Plan | None = None, downrange: float = 0.0, turn: str = "") -> Plan:
-        """Plan from a state; never raises. ``downrange`` > 0 and ``turn`` override config."""
+        """Plan from a state; never raises. ``downrange`` > 0 (m, the final included) gives the path
+        length (no energy balance), ``turn`` overrides the configured one."""
         t0 = time.perf_counter()
         reason = state_reason(s, self.cfg)
         if reason:
             return self._failed(s, Status.INVALID_INPUT, reason, t0)
-        length = downrange if downrange > 0.0 else downrange_for(s, self.cfg, previous)
-        threshold = self.cfg.threshold
-        xr, yr = threshold.to_runway(s.x, s.y)
-        psi_r = threshold.heading_to_runway(s.heading)
-        dist = math.hypot(xr, yr)
-        if not length > dist:
-            return self._failed(
-                s, Status.INFEASIBLE, f"downrange {length:.0f} m is not longer than the distance {dist:.0f} m", t0
-            )
+        turn = turn or self.cfg.turn
         try:
-            kappa0 = initial_curvature(s, self.cfg) * dist
-            candidates = self._solve_branches(
-                xr / dist, yr / dist, psi_r, kappa0, length / dist, dist, turn or self.cfg.turn, previous
-            )
-            # _choose converts to SI: airspeed**2 raises OverflowError for airspeed > ~1e154 m/s
-            return self._choose(s, candidates, length, dist, t0)
+            # SI -> nondimensional: airspeed**2 and **3 raise OverflowError for airspeed > ~1e100 m/s
+            goal = self.goal(s, previous, downrange)
+            height = s.z - self.cfg.runway_elevation
+            if goal.gliding and height < self.cfg.final_min_height:
+                return self._failed(s, Status.INFEASIBLE, f"{height:.0f} m above the runway, below "
+                                    f"final.min_height {self.cfg.final_min_height:.0f} m: no new plan", t0)
+            if goal.gliding and previous is not None and previous.flyable and self._on_final(s):
+                message = previous.message.removesuffix(ON_FINAL_NOTE) + ON_FINAL_NOTE
+                return replace(previous, stamp=s.stamp, message=message, linear_solves=0,
+                               solve_time=time.perf_counter() - t0)
+            problem = self.problem(s, goal.length)
+            warm = previous is not None and previous.ok and previous.result is not None
+            outcome = hc.plan(problem, self.options, turn=turn,
+                              previous=hc.Candidate(previous.result, previous.stage, "") if warm else None,
+                              previous_scale=previous.length / self._unit(s) if warm else 1.0)
+            if goal.gliding:
+                problem, outcome, goal = self._balance(s, goal, problem, outcome, turn)
+            return self._choose(s, goal, problem, outcome, turn, t0)
         except (ArithmeticError, np.linalg.LinAlgError, ValueError) as exc:
-            # e.g. SingularSystemError from the costate estimate of a degenerate geometry
             return self._failed(s, Status.NOT_CONVERGED, f"solver failed: {exc}", t0)
 
-    def _solve_branches(self, x0, y0, psi_r, kappa0, rf, dist, turn, previous) -> list[hc.ApproachResult]:
-        """Solve the wanted turn branches; the branch of the plan in force warm-starts.
-
-        That branch is the one within pi of the heading the re-gridded plan in force starts
-        with (homotopy_core.guess_heading): the same turn continued, also when the heading
-        has passed 0 and the branch's label changed. If it does not converge from there, it
-        is solved again from the straight line (a solve's fixed cost once more).
-        """
-        right, left = hc.turn_branches(psi_r)
-        branches = {"right": [right], "left": [left], "auto": [right, left]}[turn]
-        warm = previous is not None and previous.ok and previous.result is not None
-        scale = previous.length / dist if warm else 1.0
-        heading = hc.guess_heading(previous.result, rf, scale) if warm else math.nan
-        results = []
-        for psi0 in branches:
-            problem = hc.ApproachProblem(x0, y0, psi0, rf, self.cfg.nodes, kappa0)
-            guess = previous.result if abs(psi0 - heading) < math.pi else None  # never for NaN
-            result = hc.solve(problem, self.options, guess=guess, guess_length_scale=scale)
-            if guess is not None and not result.converged:
-                result = hc.solve(problem, self.options)
-            results.append(result)
-        return results
-
-    def _choose(self, s: StateSample, results: list, length: float, dist: float, t0: float) -> Plan:
-        """Lowest-cost converged candidate within the bank and roll-rate limits."""
-        plans = [self._to_plan(s, r, length, dist) for r in results]
-        ok = [p for p in plans if p.ok]
-        best = min(ok, key=lambda p: p.cost) if ok else min(plans, key=lambda p: int(p.status))
-        message = best.message
-        if not ok and len(plans) > 1:
-            message = "; ".join(f"turn {p.turn_direction:+d}: {p.message}" for p in plans)
-        return replace(best, message=message, solve_time=time.perf_counter() - t0)
-
-    def _to_plan(self, s: StateSample, r: hc.ApproachResult, length: float, dist: float) -> Plan:
-        """Nondimensional result -> ENU plan in SI, with the limit checks."""
+    def goal(self, s: StateSample, previous: Plan | None = None, downrange: float = 0.0) -> Goal:
+        """The final and the length of a plan from ``s`` (the length a first guess when gliding)."""
+        xr, yr = self.cfg.threshold.to_runway(s.x, s.y)
+        final = energy.final_length(float(xr), float(yr), self.cfg.final_length)
+        if downrange > 0.0 or self.cfg.downrange_mode == "fixed":
+            return Goal(final, downrange if downrange > 0.0 else downrange_for(s, self.cfg, previous))
         cfg = self.cfg
-        scale = hc.Scaling(dist)
-        v = speed(s, cfg)
-        x, y = cfg.threshold.to_enu(scale.to_metres(r.x), scale.to_metres(r.y))
-        kappa = scale.curvature_to_si(r.kappa)
-        u = scale.curvature_rate_to_si(r.u)
-        bank, rate = hc.bank_angle(kappa, v), hc.bank_rate(kappa, u, v)
-        status, message = (Status.OK, "ok") if r.converged else (Status.NOT_CONVERGED, r.message)
-        if r.converged:
-            status, message = self._limit_check(bank, rate)
-        return Plan(
-            status=status,
-            message=message,
-            frame_id=s.frame_id,
-            stamp=s.stamp,
-            downrange=length,
-            cost=scale.cost_to_si(r.cost),
-            residual_norm=r.residual_norm,
-            linear_solves=r.linear_solves,
-            turn_direction=r.turn_direction,
-            airspeed=v,
-            arc_length=scale.to_metres(r.r),
-            x=x,
-            y=y,
-            heading=cfg.threshold.heading_to_enu(r.psi),
-            curvature=kappa,
-            curvature_rate=u,
-            bank_angle=bank,
-            bank_rate=rate,
-            result=r,
-            length=dist,
-        )
+        extra = energy.speed_height(s.airspeed, speed(s, cfg))
+        height = energy.height_to_spend(s.z - cfg.runway_elevation, extra, cfg.arrival_height, cfg.reserve)
+        return Goal(final, cfg.glide_ratio * height, height, extra)
 
-    def _limit_check(self, bank_angle: np.ndarray, bank_rate: np.ndarray) -> tuple[Status, str]:
-        bank = float(np.max(np.abs(bank_angle)))
-        rate = float(np.max(np.abs(bank_rate)))
-        if bank > self.cfg.max_bank:
-            return (
-                Status.INFEASIBLE,
-                f"needs {math.degrees(bank):.1f} deg bank > limit {math.degrees(self.cfg.max_bank):.1f}",
-            )
-        if rate > self.cfg.max_roll_rate:
-            return Status.INFEASIBLE, (
-                f"needs {math.degrees(rate):.1f} deg/s roll rate > limit {math.degrees(self.cfg.max_roll_rate):.1f}"
-            )
-        return Status.OK, "ok"
+    def _on_final(self, s: StateSample) -> bool:
+        """On the final, where the plan in force is kept (a replan would spend a surplus in S-turns near
+        the ground, or find the shortened final too tight to turn onto): closer to the threshold along
+        the centreline than ``final.length``, within :data:`ON_FINAL_CORRIDOR` x final.length of it
+        and heading within :data:`ON_FINAL_HEADING` of the runway course."""
+        frame, final = self.cfg.threshold, self.cfg.final_length
+        xr, yr = (float(v) for v in frame.to_runway(s.x, s.y))
+        heading = abs(float(wrap_angle(frame.heading_to_runway(s.heading))))
+        return -final <= xr <= 0.0 and abs(yr) <= ON_FINAL_CORRIDOR * final and heading <= ON_FINAL_HEADING
+
+    def _shortest_goal(self, s: StateSample, goal: Goal) -> Goal:
+        """``goal`` with the length D to the final point plus :data:`BEST_EFFORT_EXCESS`, not the energy's, and
+        no height balance asked for (``height`` NaN): the best-effort path's."""
+        p, unit = self.problem(s, goal.length), self._unit(s)
+        d = hc.shortest_length(p.x0, p.y0, p.psi0, p.limits.radius)
+        return replace(goal, length=goal.final + unit * d * (1.0 + BEST_EFFORT_EXCESS), height=math.nan)
+
+    def _unit(self, s: StateSample) -> float:
+        """The solver's length unit for ``s`` (m): its distance to the final point."""
+        xr, yr = self.cfg.threshold.to_runway(s.x, s.y)
+        final = energy.final_length(float(xr), float(yr), self.cfg.final_length)
+        return math.hypot(xr + final, yr)
+
+    def problem(self, s: StateSample, length: float) -> hc.ApproachProblem:
+        """The problem :meth:`plan` solves for a state and a path length [m] (the final included; for
+        replaying a plan's stages with :func:`homotopy_core.plan`): the state in the frame of the
+        final point (the runway frame moved back by the final), in units of its distance to it,
+        with the planning limits at its airspeed."""
+        frame = self.cfg.threshold
+        xr, yr = frame.to_runway(s.x, s.y)
+        final = energy.final_length(float(xr), float(yr), self.cfg.final_length)
+        dist = math.hypot(xr + final, yr)
+        limits = hc.Limits.of_aircraft(self.cfg.planning_bank, self.cfg.max_roll_rate, speed(s, self.cfg), dist)
+        # a length at or below the final is shorter than any path: kept positive, so that D says INFEASIBLE
+        core = max((length - final) / dist, SHORTEST_CORE)
+        return hc.ApproachProblem(float(xr + final) / dist, float(yr) / dist,
+                                  float(frame.heading_to_runway(s.heading)), core, self.cfg.nodes,
+                                  initial_curvature(s, self.cfg) * dist, limits)
+
+    def _balance(self, s: StateSample, goal: Goal, problem: hc.ApproachProblem, outcome: hc.PlanOutcome,
+                 turn: str) -> tuple[hc.ApproachProblem, hc.PlanOutcome, Goal]:
+        """Glide mode: re-solve the length until the path's height, turns included, is the goal's.
+
+        Each re-solve is a warm :func:`homotopy_core.resize` of the best candidate; if one loses it (a
+        barrier solution moved too far), the length is planned again cold, once.
+        """
+        unit, v = self._unit(s), speed(s, self.cfg)
+        solves, bound = outcome.linear_solves, outcome.linear_solve_bound + self._balance_bound(turn)
+        wings_level, replanned = self.cfg.glide_ratio * goal.height, False
+        for _ in range(ENERGY_ITERATIONS):
+            best = outcome.best
+            if best is None:
+                break
+            q = energy.kappa_squared_integral(best.result.r, best.result.kappa) / unit
+            length = wings_level - self.glide.turn_length(q, v)
+            if abs(length - goal.length) <= LENGTH_TOL * abs(length):
+                break
+            goal = replace(goal, length=length)
+            problem = self.problem(s, length)
+            outcome = hc.resize(problem, best, self.options)
+            solves += outcome.linear_solves
+            if outcome.best is None and outcome.status is not hc.SolveStatus.INFEASIBLE and not replanned:
+                outcome, replanned = hc.plan(problem, self.options, turn=turn), True
+                solves += outcome.linear_solves
+        return problem, replace(outcome, linear_solves=solves, linear_solve_bound=bound), goal
+
+    def _choose(self, s: StateSample, goal: Goal, problem: hc.ApproachProblem, outcome: hc.PlanOutcome,
+                turn: str, t0: float) -> Plan:
+        """The first verified candidate by cost, else the verified geometric fallback, else the failure."""
+        unit = self._unit(s)
+        done = {"shortest": outcome.shortest * unit + goal.final, "linear_solves": outcome.linear_solves,
+                "linear_solve_bound": outcome.linear_solve_bound}
+        if outcome.status is hc.SolveStatus.INFEASIBLE:
+            # the planner's best-effort solve only at no solve yet (D said no at once): the bound holds
+            plan = self._infeasible(s, goal, problem, done["shortest"], turn if outcome.linear_solves == 0 else "")
+            done["linear_solves"] += plan.linear_solves
+            return replace(plan, solve_time=time.perf_counter() - t0, **done)
+        rejected = []
+        for candidate in outcome.candidates:
+            if not candidate.within_limits:
+                break
+            plan = self.candidate_plan(s, candidate, goal)
+            check = self._verify(s, plan)
+            if check.ok:
+                return replace(plan, solve_time=time.perf_counter() - t0, **done)
+            rejected.append(f"{candidate.stage}: {check.failures[0]}")
+        fallback = self._geometric(s, goal, problem, outcome.flyable, turn)
+        if fallback is not None:
+            return replace(fallback, solve_time=time.perf_counter() - t0, **done)
+        return replace(self._failure(s, goal, outcome, rejected), solve_time=time.perf_counter() - t0, **done)
+
+    def _infeasible(self, s: StateSample, goal: Goal, problem: hc.ApproachProblem, shortest: float,
+                    turn: str) -> Plan:
+        """Below D: INFEASIBLE with D (fixed mode) or the height it is short by, and the best-effort path."""
+        if not goal.gliding:
+            return self._failed(s, Status.INFEASIBLE,
+                                f"shortest flyable path D = {shortest:.0f} m > downrange {goal.length:.0f} m", 0.0)
+        plan, solves = self._best_effort(s, goal, problem, turn)
+        if plan is None:
+            short = max(shortest - goal.length, 0.0) / self.cfg.glide_ratio
+            return replace(self._failed(s, Status.INFEASIBLE, f"short by {short:.0f} m of height: the shortest flyable "
+                                        f"path D = {shortest:.0f} m is longer than the {goal.length:.0f} m the glide "
+                                        "allows", 0.0), linear_solves=solves)
+        message = (f"short by {self.cfg.reserve - plan.height_margin:.0f} m of height: the shortest flyable path, "
+                   f"{plan.downrange:.0f} m (D = {shortest:.0f} m), is longer than the {goal.length:.0f} m the glide "
+                   f"allows (turns counted) keeping the {self.cfg.reserve:.0f} m reserve; flying it toward the "
+                   f"threshold, {plan.height_margin:+.0f} m from the arrival height")
+        return replace(plan, status=Status.INFEASIBLE, message=message, linear_solves=solves)
+
+    def _best_effort(self, s: StateSample, goal: Goal, problem: hc.ApproachProblem,
+                     turn: str) -> tuple[Plan | None, int]:
+        """The shortest flyable path toward the threshold, if one is found, and the linear solves used: with a
+        ``turn`` the planner's path of length D (1 + :data:`BEST_EFFORT_EXCESS`) if verified, else the shortest
+        geometric one (if not a loop)."""
+        shortest, solves = self._shortest_goal(s, goal), 0
+        if turn:
+            near = self.problem(s, shortest.length)
+            plan = self._choose(s, shortest, near, hc.plan(near, self.options, turn=turn), turn, 0.0)
+            if plan.flyable:
+                return plan, plan.linear_solves
+            solves = plan.linear_solves
+        lim, unit = problem.limits, self._unit(s)
+        length = hc.geometric.shortest_flyable_length(problem.x0, problem.y0, problem.psi0, problem.kappa0,
+                                                      lim.kappa_max, lim.rate_max)
+        if not length <= BEST_EFFORT_MAX * hc.shortest_length(problem.x0, problem.y0, problem.psi0, lim.radius):
+            return None, solves  # NaN, inf, or a loop
+        for slack in BEST_EFFORT_SLACKS:
+            path = hc.flyable_path(problem.x0, problem.y0, problem.psi0, problem.kappa0, length * (1.0 + slack),
+                                   lim.kappa_max, lim.rate_max, self.cfg.nodes)
+            plan = self._flyable_plan(s, replace(shortest, length=path.length * unit + goal.final), path,
+                                      hc.Scaling(unit), "")
+            if plan is not None:
+                return plan, solves
+        return None, solves
+
+    def _verify(self, s: StateSample, plan: Plan) -> hc.Verification:
+        frame, cfg = self.cfg.threshold, self.cfg
+        gliding = math.isfinite(plan.height_to_spend)
+        glide = (plan.height_to_spend, cfg.glide_ratio, cfg.induced_share) if gliding else None
+        return hc.verify_path(plan.arc_length, plan.x, plan.y, plan.heading, plan.curvature, plan.curvature_rate,
+                              plan.bank_angle, start=(s.x, s.y, s.heading), end=(frame.x, frame.y, frame.course),
+                              length=plan.downrange, airspeed=plan.airspeed, max_bank=cfg.max_bank,
+                              max_roll_rate=cfg.max_roll_rate, glide=glide)
+
+    def candidate_plan(self, s: StateSample, candidate: hc.Candidate, goal: Goal) -> Plan:
+        """A candidate of :func:`homotopy_core.plan` on :meth:`problem` as an ENU plan in SI with its final
+        (status OK, not verified: :meth:`plan` verifies it)."""
+        r, unit = candidate.result, self._unit(s)
+        scale = hc.Scaling(unit)
+        return self._enu_plan(s, Status.OK, "ok", goal, scale.to_metres(r.r), scale.to_metres(r.x) - goal.final,
+                              scale.to_metres(r.y), r.psi, scale.curvature_to_si(r.kappa),
+                              scale.curvature_rate_to_si(r.u), cost=scale.cost_to_si(r.cost),
+                              residual_norm=r.residual_norm, turn_direction=r.turn_direction, result=r,
+                              length=unit, stage=candidate.stage)
+
+    def _enu_plan(self, s: StateSample, status: Status, message: str, goal: Goal, arc: np.ndarray, xr: np.ndarray,
+                  yr: np.ndarray, psi: np.ndarray, kappa: np.ndarray, u: np.ndarray, **fields: object) -> Plan:
+        """A path to the final point (runway frame, SI) -> the ENU plan with its final, bank angle and rate at the
+        plan's airspeed, and the height along it by the glide model."""
+        arc, xr, yr, psi, kappa, u = energy.with_final(arc, xr, yr, psi, kappa, u, goal.final,
+                                                       energy.final_samples(goal.final, arc[-1], self.cfg.nodes))
+        frame, v = self.cfg.threshold, speed(s, self.cfg)
+        x, y = frame.to_enu(xr, yr)
+        bank = hc.bank_angle(kappa, v)
+        height = self.glide.height_profile(arc, bank, s.z) + goal.speed_height * arc / arc[-1]
+        margin = height[-1] - self.cfg.runway_elevation - self.cfg.arrival_height
+        return Plan(status=status, message=message, frame_id=s.frame_id, stamp=s.stamp, downrange=float(arc[-1]),
+                    airspeed=v, arc_length=arc, x=x, y=y, heading=frame.heading_to_enu(psi), curvature=kappa,
+                    curvature_rate=u, bank_angle=bank, bank_rate=hc.bank_rate(kappa, u, v), height=height,
+                    air_x=x, air_y=y,
+                    height_margin=float(margin), height_to_spend=goal.height, final_length=goal.final, **fields)
+
+    def _geometric(self, s: StateSample, goal: Goal, problem: hc.ApproachProblem, inside: hc.GeometricPath | None,
+                   turn: str) -> Plan | None:
+        """The verified geometric fallback, or None: the path the planner's last stage built a little inside
+        the limits (``inside``), else one built at the limits; in glide mode its length re-balanced."""
+        scale = hc.Scaling(self._unit(s))
+        plan = None if inside is None else self._flyable_plan(s, goal, inside, scale, GEOMETRIC_MESSAGE)
+        for _ in range(ENERGY_ITERATIONS if plan is None else 0):
+            lim = problem.limits
+            path = hc.flyable_path(problem.x0, problem.y0, problem.psi0, problem.kappa0, (goal.length - goal.final)
+                                   / scale.length, lim.kappa_max, lim.rate_max, self.cfg.nodes,
+                                   turn=hc.GEOMETRIC_TURN[turn])
+            plan = self._flyable_plan(s, goal, path, scale, GEOMETRIC_MESSAGE)
+            if plan is not None or not (goal.gliding and path.ok):
+                break
+            q = energy.kappa_squared_integral(scale.to_metres(path.s), scale.curvature_to_si(path.kappa))
+            turns = self.glide.turn_length(q, speed(s, self.cfg))
+            goal = replace(goal, length=self.cfg.glide_ratio * goal.height - turns)
+        return plan
+
+    def _flyable_plan(self, s: StateSample, goal: Goal, path: hc.GeometricPath, scale: hc.Scaling,
+                      message: str) -> Plan | None:
+        """A geometric path to the final point (lengths in ``scale``'s unit) as a plan, if built and verified."""
+        if not path.ok:
+            return None
+        arc, kappa, u = scale.to_metres(path.s), scale.curvature_to_si(path.kappa), scale.curvature_rate_to_si(path.u)
+        plan = self._enu_plan(s, Status.OK, message, goal, arc, scale.to_metres(path.x) - goal.final,
+                              scale.to_metres(path.y), path.psi, kappa, u, cost=float(np.trapezoid(0.5 * u**2, arc)),
+                              turn_direction=path.turn_direction, source="geometric")
+        return plan if self._verify(s, plan).ok else None
+
+    def _failure(self, s: StateSample, goal: Goal, outcome: hc.PlanOutcome, rejected: list[str]) -> Plan:
+        """No verified plan: NOT_CONVERGED with the reason, and the best attempt's arrays if it has any."""
+        reasons = "; ".join(f"turn {c.result.turn_direction:+d} ({c.stage}): {c.violation}"
+                            for c in outcome.candidates[:MESSAGE_CANDIDATES])
+        message = f"no verified path within the limits ({'; '.join([*rejected, reasons]) or outcome.message})"
+        best = outcome.candidates[0] if outcome.candidates else None
+        if best is None or not np.isfinite(best.result.x).all():
+            return self._failed(s, Status.NOT_CONVERGED, message, 0.0)
+        return replace(self.candidate_plan(s, best, goal), status=Status.NOT_CONVERGED, message=message)
 
     def _failed(self, s: StateSample, status: Status, reason: str, t0: float) -> Plan:
         return Plan(
@@ -286,12 +545,13 @@ class Planner:
         The values are clamped to the configured limits, so they are always finite and
         within ``max_bank`` / ``max_roll_rate``.
         """
-        if plan is None or not plan.ok or s is None:
+        if plan is None or not plan.flyable or s is None:
             return Command(Status.NO_PLAN, 0.0, 0.0, math.nan)
         arc, remaining, off = progress(plan, s.x, s.y)
         bank = float(np.interp(arc, plan.arc_length, plan.bank_angle))
         rate = float(np.interp(arc, plan.arc_length, plan.bank_rate))
         lim_b, lim_r = self.cfg.max_bank, self.cfg.max_roll_rate
         return Command(
-            Status.OK, min(max(bank, -lim_b), lim_b), min(max(rate, -lim_r), lim_r), max(remaining, 0.0), off
+            Status.OK, min(max(bank, -lim_b), lim_b), min(max(rate, -lim_r), lim_r), max(remaining, 0.0), off,
+            plan.height_margin,
         )

@@ -24,5 +24,9 @@ float64 bank_rate
 # Path length left to fly along the plan from the current point (m; 0 when no plan is followed).
 float64 remaining_downrange
 
+# Height margin of the plan followed (m of height; + = surplus over the arrival height at the
+# threshold; NaN when no plan is followed).
+float64 height_margin
+
 # Validity of this command: one of the STATUS_* constants above (nondimensional).
 uint8 status

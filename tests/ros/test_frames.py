@@ -12,14 +12,18 @@ from homotopy_guidance.frames import (
     course_to_true_heading,
     ecef_to_geodetic,
     enu_to_geodetic,
+    enu_to_geodetic_level,
     enu_to_ned,
+    enu_to_ned_at,
     feet_to_metres,
     geodetic_to_ecef,
     geodetic_to_enu,
+    geodetic_to_enu_level,
     heading_enu_to_ned,
     heading_ned_to_enu,
     metres_to_feet,
     ned_to_enu,
+    ned_to_enu_at,
     polyline_progress,
     runway_course_in_frame,
     true_heading_to_course,
@@ -89,3 +93,46 @@ def test_polyline_progress():
     s, d = polyline_progress(px, py, arc, 104.0, 20.0)
     assert math.isclose(s, 120.0) and math.isclose(d, 4.0)
     assert polyline_progress(px, py, arc, -10.0, 0.0) == (0.0, 10.0)
+
+
+# ------------------------------------------------------------------------------ level ENU, NED at a point
+MID_LATITUDE = GeodeticPoint(47.0, 8.0, 50.0)
+"""An ENU origin where the meridian convergence and the ellipsoid both matter."""
+
+
+@pytest.mark.parametrize(("x", "y", "z"), [(0.0, 0.0, 0.0), (-2000.0, 1500.0, 900.0), (30000.0, -20000.0, 3000.0)])
+def test_level_enu_round_trip_and_flat_ground(x, y, z):
+    p = enu_to_geodetic_level(x, y, z, MID_LATITUDE)
+    assert p.height == pytest.approx(MID_LATITUDE.height + z, abs=1e-9)
+    assert np.allclose(geodetic_to_enu_level(p, MID_LATITUDE), (x, y, z), atol=1e-6)
+    # (x, y) is where the point's normal meets the tangent plane: the same for any height
+    assert np.allclose(geodetic_to_enu_level(GeodeticPoint(p.latitude, p.longitude, 0.0), MID_LATITUDE)[:2],
+                       (x, y), atol=1e-6)
+
+
+def test_level_enu_differs_from_the_tangent_plane_by_the_curvature():
+    """10 km east at height 0 (level): the tangent plane's up is ~d^2 / 2R = 7.8 m below it."""
+    p = enu_to_geodetic_level(10000.0, 0.0, 0.0, MID_LATITUDE)
+    _, _, up = geodetic_to_enu(p, MID_LATITUDE)
+    assert -8.2 < up < -7.5
+
+
+def test_ned_at_a_point_and_the_enu_axes_at_the_origin():
+    n, e, d = enu_to_ned_at(3.0, 4.0, 5.0, MID_LATITUDE, MID_LATITUDE)  # at the origin: the axis swap
+    assert np.allclose((n, e, d), (4.0, 3.0, -5.0)) and np.allclose((n, e, d), enu_to_ned(3.0, 4.0, 5.0))
+    far = enu_to_geodetic_level(10000.0, 0.0, 0.0, MID_LATITUDE)
+    for v in ((1.0, 2.0, 0.5), (0.0, 0.0, 1.0), (-3.0, 7.0, -2.0)):
+        assert np.allclose(ned_to_enu_at(*enu_to_ned_at(*v, far, MID_LATITUDE), far, MID_LATITUDE), v, atol=1e-12)
+    # north at 10 km east is turned by the meridian convergence, dlon sin(lat) (0.096 deg)
+    e, n, _ = ned_to_enu_at(1.0, 0.0, 0.0, far, MID_LATITUDE)
+    convergence = math.degrees(math.atan2(-e, n))
+    dlon = far.longitude - MID_LATITUDE.longitude
+    assert convergence == pytest.approx(dlon * math.sin(math.radians(47.0)), rel=0.01)
+    assert math.isclose(math.hypot(e, n), 1.0, rel_tol=1e-4)
+
+
+def test_a_ned_track_is_an_enu_heading():
+    """psi_ENU = pi/2 - psi_NED for a velocity read in NED at the origin (JSBSim's track)."""
+    for chi_ned in (0.0, 0.7, 2.5, -1.2):
+        e, n, _ = ned_to_enu_at(math.cos(chi_ned), math.sin(chi_ned), 0.0, MID_LATITUDE, MID_LATITUDE)
+        assert abs(wrap_angle(math.atan2(n, e) - heading_ned_to_enu(chi_ned))) < 1e-12

@@ -13,7 +13,7 @@ from homotopy_guidance.planner import Planner, StateSample, Status
 TIMEOUT = 1.0
 
 
-CFG = GuidanceConfig(downrange_length=6500.0)
+CFG = GuidanceConfig(downrange_mode="fixed", downrange_length=6500.0)
 """The downwind_right scenario's parameters (seed Fig. 3 scaled by 2000 m)."""
 
 

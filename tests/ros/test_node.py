@@ -41,6 +41,10 @@ NODE_ARGS = {
     "runway.elevation": ELEVATION, "downrange.mode": "glide", "glide_ratio": GLIDE_RATIO,
     "limits.max_bank": MAX_BANK, "limits.max_roll_rate": MAX_ROLL_RATE, "envelope.radius": 20000.0,
     "input_timeout": INPUT_TIMEOUT, "replan_period": 0.3, "command_rate": 20.0,
+    # the energy rules off, so that a height gives the downrange GLIDE_RATIO x height exactly
+    # (tests/ros/test_energy.py and the sim tests have them on)
+    "runway.arrival_height": 0.0, "glide.reserve": 0.0, "glide.induced_share": 0.0, "final.length": 0.0,
+    "final.min_height": 0.0, "limits.planning_margin": 0.0,
 }
 OK, NOT_CONVERGED, INFEASIBLE, INVALID_INPUT, STALE, NO_PLAN = range(6)
 
@@ -74,8 +78,8 @@ LEFT_BASE = (0.0, 4000.0, math.pi, 9000.0)  # abeam on the left of the runway, d
 RIGHT_BASE = (0.0, -4000.0, math.pi, 9000.0)  # mirrored: right turns
 LONG_RIGHT_BASE = (0.0, -4000.0, math.pi, 12000.0)  # long enough for a left turn within the bank limit
 TOO_SHORT = (0.0, 4000.0, math.pi, 3000.0)  # downrange below the 4 km distance
-TOO_TIGHT = (0.0, 1000.0, math.pi, 3000.0)  # both turns need > 30 deg of bank
-NO_CONVERGENCE = (-3000.0, -2000.0, 0.3, 3700.0)  # barely longer than the distance: residual stays high
+# 9 m above D (4726 m at 60 m/s): no room to roll in and out of the turn at 10 deg/s, so no verified path.
+NO_ROOM = (0.0, 4000.0, math.pi, 4735.0)
 
 
 def state_msg(stamp: float, scenario: tuple = LEFT_BASE, **fields: object) -> AircraftState:
@@ -225,7 +229,11 @@ def test_plan_ends_at_threshold_along_the_course(module_node):
     assert nav.header.frame_id == "map"
     q = nav.poses[-1].pose.orientation
     assert 2 * math.atan2(q.z, q.w) == pytest.approx(plan.heading[-1], abs=1e-9)
-    assert nav.poses[0].pose.position.z == ELEVATION
+    # The planned height: the state's height at the start, the threshold's at the end (no arrival height here).
+    start_height = ELEVATION + LEFT_BASE[3] / GLIDE_RATIO
+    assert nav.poses[0].pose.position.z == pytest.approx(start_height) == plan.height[0]
+    assert nav.poses[-1].pose.position.z == pytest.approx(ELEVATION, abs=0.5) == pytest.approx(plan.height[-1])
+    assert plan.height_margin == pytest.approx(0.0, abs=0.5) and list(plan.air_x) == list(plan.x)
 
 
 @pytest.mark.parametrize("scenario, turn, bank_sign", [(LEFT_BASE, 1, -1.0), (RIGHT_BASE, -1, 1.0)],
@@ -315,26 +323,47 @@ def test_bad_input_is_rejected_with_a_reason(module_node, kind):
     probe.settle(LEFT_BASE)  # and a valid state afterwards is planned again
 
 
-@pytest.mark.parametrize("scenario, status, reason", [
-    (TOO_SHORT, INFEASIBLE, "not longer than the distance"),
-    (TOO_TIGHT, INFEASIBLE, "deg bank > limit"),
-    (NO_CONVERGENCE, NOT_CONVERGED, "residual above tolerance"),
-], ids=["downrange shorter than the distance", "needs more bank than allowed", "does not converge"])
-def test_planning_failure_keeps_the_plan_in_force(module_node, scenario, status, reason):
+def test_a_planning_failure_keeps_the_plan_in_force(module_node):
+    """NO_ROOM: a verified path exists for no turn; the plan in force stays, the commands say why."""
     probe = module_node
     in_force = probe.settle(LEFT_BASE)
     t0, n_cmd, n_diag = probe.now(), len(probe.commands), len(probe.diagnostics)
-    failed = probe.drive(lambda t: state_msg(t, scenario), lambda: probe.plan_after(t0, status),
-                         f"a {status} approach_path")
+    failed = probe.drive(lambda t: state_msg(t, NO_ROOM), lambda: probe.plan_after(t0, NOT_CONVERGED),
+                         "a NOT_CONVERGED approach_path")
+    reason = "no verified path within the limits"
     assert reason in failed.message
     assert (failed.x, failed.y, failed.bank_angle) == (in_force.x, in_force.y, in_force.bank_angle)
     assert failed.downrange == in_force.downrange and failed.turn_direction == in_force.turn_direction
-    assert all(p.status == status for p in probe.paths if seconds(p.header.stamp) >= t0 - 1e-6)
-    cmd = probe.wait(lambda: probe.command_after(n_cmd, status), "a bank_command with the failure status")
+    assert all(p.status == NOT_CONVERGED for p in probe.paths if seconds(p.header.stamp) >= t0 - 1e-6)
+    cmd = probe.wait(lambda: probe.command_after(n_cmd, NOT_CONVERGED), "a bank_command with the failure status")
     assert math.isfinite(cmd.bank_angle) and abs(cmd.bank_angle) <= MAX_BANK
-    name = {INFEASIBLE: "INFEASIBLE", NOT_CONVERGED: "NOT_CONVERGED"}[status]
-    probe.wait(lambda: probe.diag_after(n_diag, lambda v: v["solver status"] == name and reason in
+    probe.wait(lambda: probe.diag_after(n_diag, lambda v: v["solver status"] == "NOT_CONVERGED" and reason in
                                         v["solver message"]), "the failure on /diagnostics")
+    probe.process.check_alive()
+
+
+def test_short_of_energy_flies_the_best_effort_path(module_node):
+    """TOO_SHORT (3 km of glide, D = 4726 m): INFEASIBLE "short by" from the first plan on, with the
+    shortest flyable path toward the threshold in force; the bank commands follow it (INFEASIBLE)."""
+    probe = module_node
+    probe.settle(LEFT_BASE)
+    t0, n_cmd, n_diag = probe.now(), len(probe.commands), len(probe.diagnostics)
+    short = probe.drive(lambda t: state_msg(t, TOO_SHORT), lambda: probe.plan_after(t0, INFEASIBLE),
+                        "an INFEASIBLE approach_path")
+    assert short.message.startswith("short by ") and "m of height" in short.message
+    # the shortest flyable path (clothoid turns: a few % longer than D), toward the runway
+    assert 4726.0 <= short.downrange <= 1.05 * 4726.0
+    assert short.height_margin == pytest.approx(-(short.downrange - TOO_SHORT[3]) / GLIDE_RATIO, abs=1.0)
+    assert f"short by {-short.height_margin:.0f} m" in short.message
+    x0, y0, _ = to_enu(*TOO_SHORT[:3])
+    assert (short.x[0], short.y[0]) == (pytest.approx(x0, abs=1e-6), pytest.approx(y0, abs=1e-6))
+    assert math.hypot(short.x[-1] - RUNWAY_X, short.y[-1] - RUNWAY_Y) < 1.0
+    assert max(abs(b) for b in short.bank_angle) <= MAX_BANK
+    cmd = probe.wait(lambda: probe.command_after(n_cmd, INFEASIBLE), "a bank_command following it")
+    assert abs(cmd.bank_angle) <= MAX_BANK and cmd.height_margin == pytest.approx(short.height_margin, abs=1.0)
+    assert cmd.remaining_downrange == pytest.approx(short.downrange, abs=100.0)
+    probe.wait(lambda: probe.diag_after(n_diag, lambda v: v["solver status"] == "INFEASIBLE" and
+                                        float(v["height margin [m]"]) < 0.0), "the height margin on /diagnostics")
     probe.process.check_alive()
 
 
@@ -390,7 +419,7 @@ def test_plan_approach_service_leaves_the_plan_in_force(module_node):
     bad = probe.call(client, PlanApproach.Request(state=state_msg(probe.now(), RIGHT_BASE), turn=7)).path
     assert bad.status == INVALID_INPUT and "turn" in bad.message
     short = probe.call(client, PlanApproach.Request(state=state_msg(probe.now(), TOO_SHORT))).path
-    assert short.status == INFEASIBLE and len(short.x) == 0
+    assert short.status == INFEASIBLE and short.message.startswith("short by ") and len(short.x) > 0
     # The service published nothing (the topic may carry a periodic replan of the last state meanwhile).
     served = {seconds(p.header.stamp) for p in (path, auto, bad, short)}
     assert not served & {seconds(p.header.stamp) for p in probe.paths[n_paths:]}
@@ -593,9 +622,10 @@ def test_lifecycle_transitions_through_the_services(spawn_ros, ros_node):
 
 def test_command_timer_keeps_its_rate_while_planning(spawn_ros, ros_node):
     """Plans at N = 800 back to back (states at 100 Hz, replan_period 0.01 s): bank_command
-    still every 20 ms."""
+    still every 20 ms. (20 RK4 steps, the paper's, keep the planner busy: at the default 10 it idled
+    below the 20 % the test needs to mean anything.)"""
     rate = 50.0
-    params = {**NODE_ARGS, "solver.nodes": 800, "command_rate": rate, "replan_period": 0.01}
+    params = {**NODE_ARGS, "solver.nodes": 800, "solver.steps": 20, "command_rate": rate, "replan_period": 0.01}
     process = spawn_ros("homotopy_guidance_node", *ros_args(params, "-r", "__ns:=/timing"))
     probe = Probe(ros_node, process, ns="/timing")
     probe.wait(lambda: probe.commands, "the first bank_command", timeout=30.0)

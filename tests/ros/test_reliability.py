@@ -6,8 +6,9 @@ What is shown (the functional cases are in test_node.py; these are about volume 
              counted and reported on /diagnostics, a valid state afterwards planned correctly;
   params     seeded invalid parameter sets through both services: rejected with a reason,
              nothing changed;
-  faults     seeded states the fixed-cost solve cannot do (and solver.steps = 1): never OK,
-             the plan in force stands;
+  faults     seeded states the planner refuses (downrange below D, or just above it with no
+             verified path): never OK, the plan in force stands; solver.steps = 1 set live
+             still gives a verified plan within the (smaller) bound the node reports;
   stale      repeated input dropouts: STALE within two input_timeouts, wings level, recovery;
   lifecycle  5 + 100 configure/activate/deactivate/cleanup cycles: threads, fds, RSS bounded;
   soak       5,000 states at a high rate: RSS growth and missed command periods bounded.
@@ -38,6 +39,8 @@ from nav_msgs.msg import Odometry
 from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
 from rcl_interfaces.srv import GetParameters, SetParameters, SetParametersAtomically
 from ros_helpers import RosProcess, RosTestNode
+
+import homotopy_core as hc
 
 REPO = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(REPO / "bench"))
@@ -566,7 +569,8 @@ def test_fuzzed_inputs_never_produce_an_invalid_command(probe):
     t0 = time.time()
     plan = probe.drive(lambda t: state_msg(t, RIGHT_BASE), lambda: probe.plan_after(t0), "a plan after the fuzz")
     assert_ends_at_threshold(plan)
-    assert plan.turn_direction == -1 and plan.downrange == pytest.approx(RIGHT_BASE[3])
+    # the energy balance: the plan spends the height down to the reserve above the arrival height
+    assert plan.turn_direction == -1 and plan.height_margin == pytest.approx(node_config().reserve, abs=1.0)
 
 
 # --- parameter fuzzing -------------------------------------------------------------------
@@ -699,7 +703,9 @@ def sample(scenario: tuple) -> StateSample:
 
 def fault_scenarios(rng: np.random.Generator, planner: Planner, in_force, count: int) -> list[tuple]:
     """Seeded states whose downrange is barely longer than the distance for the turn they need, and
-    for which the planner fails both cold and warm-started from the plan in force."""
+    for which the planner fails both cold and warm-started from the plan in force with nothing
+    flyable (most such states are short of height and get a best-effort path, which the node puts in
+    force: tests/ros/test_node.py flies one)."""
     found = []
     while len(found) < count:
         d = float(rng.uniform(2000.0, 8000.0))
@@ -707,8 +713,8 @@ def fault_scenarios(rng: np.random.Generator, planner: Planner, in_force, count:
         scenario = (-d * math.cos(bearing), d * math.sin(bearing), float(rng.uniform(-math.pi, math.pi)),
                     d * float(rng.uniform(1.0005, 1.25)))
         s = sample(scenario)
-        if all(planner.plan(s, prev).status in (Status.NOT_CONVERGED, Status.INFEASIBLE)
-               for prev in (None, in_force)):
+        if all(p.status in (Status.NOT_CONVERGED, Status.INFEASIBLE) and not p.flyable
+               for p in (planner.plan(s, prev) for prev in (None, in_force))):
             found.append(scenario)
     return found
 
@@ -732,7 +738,7 @@ def assert_fault_reported(probe: Probe, scenario: tuple, in_force: ApproachPath)
 
 
 def test_solver_faults_are_never_ok_and_keep_the_plan(probe):
-    """FAULTS seeded non-convergent / infeasible states, then solver.steps = 1 on a state that needs more."""
+    """FAULTS seeded states the planner refuses (below D, or no verified path), then solver.steps = 1."""
     t_start, rng = time.monotonic(), np.random.default_rng(SEED + 2)
     planner = Planner(node_config())
     faults = fault_scenarios(rng, planner, planner.plan(sample(LEFT_BASE)), FAULTS)
@@ -741,29 +747,42 @@ def test_solver_faults_are_never_ok_and_keep_the_plan(probe):
     in_force = probe.paths[-1]
     assert in_force.status == OK
     statuses = [assert_fault_reported(probe, s, in_force) for s in faults]
-    steps_fault = steps_one_fault(probe, in_force)
+    solves = steps_one_live(probe, in_force)
     assert_outputs_sane(probe)
     print(f"\nfaults: {FAULTS} states: {statuses.count(NOT_CONVERGED)} NOT_CONVERGED, "
-          f"{statuses.count(INFEASIBLE)} INFEASIBLE; steps=1: {steps_fault}; {time.monotonic() - t_start:.1f} s")
+          f"{statuses.count(INFEASIBLE)} INFEASIBLE; steps=1: OK in {solves} linear solves; "
+          f"{time.monotonic() - t_start:.1f} s")
     assert time.monotonic() - t_start < 60.0
-    assert NOT_CONVERGED in statuses or steps_fault == NOT_CONVERGED
 
 
-def steps_one_fault(probe: Probe, in_force: ApproachPath) -> int:
-    """solver.steps = 1 (live): FIG1 (converges with the default steps) must not be reported OK."""
-    assert Planner(node_config()).plan(sample(FIG1)).status is Status.OK
-    assert Planner(node_config(steps=1)).plan(sample(FIG1)).status is not Status.OK
+def steps_one_live(probe: Probe, in_force: ApproachPath) -> int:
+    """solver.steps = 1 (live): the corrector still takes FIG1 to a verified plan, within the bound
+    the node now reports, which is below the bound of the deployed steps; the linear solves used."""
     client = probe.helper.node.create_client(SetParameters, f"{NODE_NAME}/set_parameters")
     try:
         r = probe.helper.call(client, SetParameters.Request(parameters=[parameter("solver.steps", 1)]),
                               processes=[probe.process]).results[0]
         assert r.successful, r.reason
-        status = assert_fault_reported(probe, FIG1, in_force)
+        t0 = time.time()
+        plan = probe.drive(lambda t: state_msg(t, FIG1), lambda: probe.plan_after(t0, None), "the steps = 1 plan")
     finally:
         probe.helper.call(client, SetParameters.Request(parameters=[parameter("solver.steps", CFG.steps)]),
                           processes=[probe.process])
+    assert_ends_at_threshold(plan)
+    check = verified(plan, FIG1)
+    assert check.ok, check.failures
+    assert plan.linear_solves <= plan.linear_solve_bound < in_force.linear_solve_bound
     assert_ends_at_threshold(probe.settle(FIG1))
-    return status
+    return plan.linear_solves
+
+
+def verified(path: ApproachPath, scenario: tuple) -> hc.Verification:
+    """The issue's verification of a published plan against the state it was planned from."""
+    m = state_msg(0.0, scenario)
+    return hc.verify_path(np.array(path.arc_length), np.array(path.x), np.array(path.y), np.array(path.heading),
+                          np.array(path.curvature), np.array(path.curvature_rate), np.array(path.bank_angle),
+                          start=(m.position.x, m.position.y, m.heading), end=(RUNWAY_X, RUNWAY_Y, RUNWAY_COURSE),
+                          length=path.downrange, airspeed=m.airspeed, max_bank=MAX_BANK, max_roll_rate=MAX_ROLL_RATE)
 
 
 # --- stale input -------------------------------------------------------------------------
