@@ -34,6 +34,7 @@ setup(
             "homotopy_guidance_demo = homotopy_guidance.demo:main",
             "homotopy_guidance_replay = homotopy_guidance.replay:main",
             "homotopy_guidance_sim = homotopy_guidance.sim:main",
+            "homotopy_guidance_envelope = homotopy_guidance.envelope:main",
         ],
     },
 )

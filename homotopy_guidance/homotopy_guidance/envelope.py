@@ -1,0 +1,970 @@
+"""Certification sweep of the guidance over a seeded envelope of aircraft states (on Dask).
+
+``homotopy_guidance_envelope [--states N] [--seed S] [--distance LOW [HIGH]] ... [--bound NAME]
+[--workers N | --scheduler ADDRESS] [--chunk-size N] [--report FILE.md] [--json FILE] [--results FILE]
+[--resume] [--scaling] [--quiet]``, or ``--replay-state ID [same options] [--plot FILE]`` /
+``--replay-json FILE [--plot FILE]`` to re-plan one state in-process with the solver's full record.
+
+It answers: over the states the aircraft can be in, where does the guidance give a flyable plan,
+and is every plan it gives flyable? Every state is planned by exactly the node's code,
+:meth:`homotopy_guidance.planner.Planner.plan` (both turns, the state's bank and roll-rate limits);
+every OK plan is checked by :func:`homotopy_core.verify.verify_path` (an OK plan that fails it is a
+*false OK*), and every state is labelled feasible / marginal / infeasible by a pluggable
+:class:`FeasibilityBound` chosen by name (``--bound``, registry :data:`BOUNDS`).
+
+Design
+------
+- **Dimensions**: the envelope is the table :data:`DIMENSIONS`, one :class:`Dimension` per sampled
+  quantity (its option, unit, default range and allowed range). A new dimension is one more entry
+  at the end of the table, and its use in :meth:`EnvelopeState.sample` / :meth:`EnvelopeState.config`.
+- **Seeding**: state ``i`` is drawn from ``numpy.random.default_rng([seed, i])`` (one uniform per
+  dimension, in table order), so it depends on the seed, the ranges and its id only: not on the
+  chunking, the number of workers or the order tasks run in. A dimension added at the end of the
+  table leaves the earlier dimensions' draws of every state unchanged.
+- **Chunks**: the ids still to plan are split into chunks of ``--chunk-size`` (default 100) ids;
+  a task plans one chunk on a worker (each worker generates its states from the ids). Worker
+  processes have one thread; the numba kernels are warmed up once per worker process
+  (:func:`warm_worker`, run on every worker when the client connects, and a cached no-op in
+  every task for workers that join later).
+- **Labels** are computed in the client from the recorded states, so a bound registered in the
+  client process (a test, a later issue) applies without re-deploying workers, and a finished
+  results file can be re-labelled (``--resume`` on it plans nothing and reports again).
+- **Resume**: each finished chunk is appended to the results file (JSON lines: a header with the
+  sweep's seed and ranges and the workers' code fingerprint, then one line of records per chunk; a
+  line cut short by a kill is ignored). SIGINT (Ctrl-C) stops the sweep keeping every finished chunk
+  (exit code 130; the LocalCluster's workers ignore the terminal's SIGINT, the client closes them);
+  ``--resume`` plans only the ids not in the file (the seed and ranges must match, and the workers'
+  code, :func:`code_fingerprint`; ``--states`` may grow) and gives the same counts as an
+  uninterrupted run.
+- **Replay**: ``--replay-state ID`` re-plans one state in this process and prints the plan, its
+  check, and the seed's homotopy on each turn branch of the state's problem solved with
+  ``record=True`` (the path at every RK4 step of alpha); ``--plot`` draws those paths.
+
+Exit codes: 0 done; 1 done with false OKs (the report is written); 2 usage or input error (one
+line on stderr); 130 interrupted (``--stop-after-chunks`` simulates it, for tests).
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import enum
+import functools
+import hashlib
+import json
+import logging
+import math
+import os
+import signal
+import sys
+import threading
+import time
+from collections.abc import Callable, Iterator, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, NamedTuple, Protocol
+
+import numpy as np
+
+import homotopy_core as hc
+from homotopy_core.dubins import radius_for, shortest_length
+from homotopy_core.verify import Verification, verify_path
+
+from .config import GuidanceConfig
+from .outputs import OutputError, check_output_path, check_report_path
+from .params import BY_FIELD, default
+from .planner import Plan, Planner, StateSample, Status, initial_curvature
+
+PROG = "homotopy_guidance_envelope"
+DEFAULT_SEED = 1
+DEFAULT_STATES = 4000
+DEFAULT_CHUNK = 100
+"""States per task: ~0.3 s of planning, so scheduling costs ~1 % and the last tasks leave cores idle briefly."""
+DEFAULT_JSON = "build/envelope/envelope.json"
+RESULTS_SUFFIX = ".results.jsonl"
+"""The results file is the JSON path with this suffix instead of ``.json`` (unless ``--results``)."""
+RESULTS_FORMAT = "homotopy_guidance_envelope results 1"
+FRAME_ID = "map"
+RUNWAY_END = (0.0, 0.0, 0.0)
+"""The threshold at the ENU origin, landing course 0: the ENU frame is the runway frame."""
+PLANNER_CACHE = 64
+"""Planners kept per worker process, one per (bank limit, roll-rate limit) pair."""
+TIMING_FIELDS = ("solve_time", "cpu_time")
+"""Record fields that depend on the machine, left out when runs are compared."""
+LOCAL_HTTP = "127.0.0.1:0"
+"""The LocalCluster scheduler's HTTP server: loopback, any free port (a second cluster does not clash)."""
+CONNECT_TIMEOUT = 30.0
+"""s to connect to ``--scheduler``."""
+EXIT_FALSE_OK, EXIT_USAGE, EXIT_INTERRUPTED = 1, 2, 130
+PLANNING_PACKAGES = ("homotopy_core", "homotopy_guidance")
+"""Packages whose source decides a state's record."""
+FINGERPRINT_LENGTH = 16
+MAX_DIFFERING = 20
+"""Ids of states whose records differ between the 1- and the N-worker run, kept for the report."""
+DEG = math.pi / 180.0
+
+
+class UsageError(Exception):
+    """A bad option or input file, with the reason for a person (exit code 2)."""
+
+
+# ------------------------------------------------------------------------------ the envelope
+@dataclass(frozen=True)
+class Dimension:
+    """One sampled quantity of the envelope: uniform in [low, high) (in ``unit``, SI x ``to_si``)."""
+
+    name: str
+    unit: str
+    low: float
+    high: float
+    limits: tuple[float, float]
+    """Closed interval any range must lie in (``unit``)."""
+    help: str
+    to_si: float = 1.0
+
+    @property
+    def option(self) -> str:
+        return "--" + self.name.replace("_", "-")
+
+
+def _schema_deg(field_name: str) -> tuple[float, float]:
+    """The node's range of a limit parameter (rad or rad/s), in degrees."""
+    p = BY_FIELD[field_name]
+    return math.degrees(p.low), math.degrees(p.high)
+
+
+DIMENSIONS: tuple[Dimension, ...] = (
+    Dimension("distance", "m", 1000.0, 12000.0, (1.0, default("envelope_radius")),
+              "distance from the threshold"),
+    Dimension("bearing", "deg", -180.0, 180.0, (-360.0, 360.0),
+              "direction threshold -> aircraft, counter-clockwise from the landing course (180: on the approach side)",
+              DEG),
+    Dimension("heading", "deg", -180.0, 180.0, (-360.0, 360.0),
+              "aircraft heading, counter-clockwise from the landing course", DEG),
+    Dimension("airspeed", "m/s", 30.0, 80.0, (1.0, BY_FIELD["airspeed"].high), "airspeed"),
+    Dimension("max_bank", "deg", 30.0, 30.0, _schema_deg("max_bank"), "bank-angle limit", DEG),
+    Dimension("max_roll_rate", "deg/s", 20.0, 20.0, _schema_deg("max_roll_rate"), "roll-rate limit", DEG),
+    Dimension("initial_bank_fraction", "-", -0.5, 0.5, (-1.0, 1.0),
+              "initial bank as a fraction of the state's bank limit", 1.0),
+    Dimension("downrange_ratio", "-", 1.02, 6.0, (0.01, 100.0), "downrange (path length) / distance"),
+)
+"""The envelope, in draw order: append new dimensions at the end (earlier draws then stay the same)."""
+BY_DIMENSION = {d.name: d for d in DIMENSIONS}
+
+
+def _number_text(v: float) -> str:
+    """A float as a command-line token that reads back exactly."""
+    return str(int(v)) if float(v).is_integer() and abs(v) < 1e15 else repr(float(v))
+
+
+@dataclass(frozen=True)
+class SweepSpec:
+    """What a sweep samples: the seed, the number of states and each dimension's range (its unit)."""
+
+    seed: int = DEFAULT_SEED
+    states: int = DEFAULT_STATES
+    ranges: tuple[tuple[float, float], ...] = tuple((d.low, d.high) for d in DIMENSIONS)
+
+    def state(self, state_id: int) -> EnvelopeState:
+        """State ``state_id``: one uniform draw per dimension from ``default_rng([seed, state_id])``."""
+        u = np.random.default_rng([self.seed, state_id]).random(len(DIMENSIONS))
+        values = {d.name: float((lo + ui * (hi - lo)) * d.to_si)
+                  for d, (lo, hi), ui in zip(DIMENSIONS, self.ranges, u, strict=True)}
+        return EnvelopeState(state_id, values)
+
+    def range_of(self, name: str) -> tuple[float, float]:
+        """(low, high) of dimension ``name``, in its unit."""
+        return self.ranges[DIMENSIONS.index(BY_DIMENSION[name])]
+
+    def compatible(self, other: SweepSpec) -> bool:
+        """Whether the states of ``other`` are this spec's (the number of states may differ)."""
+        return self.seed == other.seed and self.ranges == other.ranges
+
+    def options(self) -> list[str]:
+        """The command-line tokens that give this spec's seed and non-default ranges."""
+        tokens = ["--seed", str(self.seed)]
+        for d, (lo, hi) in zip(DIMENSIONS, self.ranges, strict=True):
+            if (lo, hi) != (d.low, d.high):
+                tokens += [d.option, _number_text(lo)] + ([_number_text(hi)] if hi != lo else [])
+        return tokens
+
+    def to_json(self) -> dict[str, Any]:
+        return {"seed": self.seed, "states": self.states,
+                "ranges": {d.name: [lo, hi] for d, (lo, hi) in zip(DIMENSIONS, self.ranges, strict=True)},
+                "units": {d.name: d.unit for d in DIMENSIONS}}
+
+    @classmethod
+    def from_json(cls, data: dict[str, Any]) -> SweepSpec:
+        """The spec of a results file's header (UsageError if it is not one of this tool's)."""
+        try:
+            ranges = data["ranges"]
+            if set(ranges) != set(BY_DIMENSION):
+                raise UsageError(f"its dimensions {sorted(ranges)} are not this tool's {sorted(BY_DIMENSION)}")
+            return cls(int(data["seed"]), int(data["states"]),
+                       tuple((float(ranges[d.name][0]), float(ranges[d.name][1])) for d in DIMENSIONS))
+        except (KeyError, TypeError, ValueError, IndexError) as err:
+            raise UsageError(f"not a sweep specification ({type(err).__name__}: {err})") from err
+
+
+@dataclass(frozen=True)
+class EnvelopeState:
+    """One sampled state: its id and each dimension's value (SI: m, rad, m/s, rad/s, ratios)."""
+
+    id: int
+    values: dict[str, float] = field(compare=True)
+
+    @property
+    def distance(self) -> float:
+        return self.values["distance"]
+
+    @property
+    def x(self) -> float:
+        """Runway frame (= ENU here) east of the threshold [m]."""
+        return self.distance * math.cos(self.values["bearing"])
+
+    @property
+    def y(self) -> float:
+        return self.distance * math.sin(self.values["bearing"])
+
+    @property
+    def heading(self) -> float:
+        return self.values["heading"]
+
+    @property
+    def airspeed(self) -> float:
+        return self.values["airspeed"]
+
+    @property
+    def max_bank(self) -> float:
+        return self.values["max_bank"]
+
+    @property
+    def max_roll_rate(self) -> float:
+        return self.values["max_roll_rate"]
+
+    @property
+    def bank0(self) -> float:
+        """Initial bank [rad] (REP-103 roll)."""
+        return self.values["initial_bank_fraction"] * self.max_bank
+
+    @property
+    def downrange(self) -> float:
+        return self.values["downrange_ratio"] * self.distance
+
+    def sample(self) -> StateSample:
+        """The state as the node receives it (z is not used in the fixed downrange mode)."""
+        return StateSample(0.0, FRAME_ID, self.x, self.y, 0.0, self.heading, self.airspeed, self.bank0)
+
+    def config(self) -> GuidanceConfig:
+        return config_for(self.max_bank, self.max_roll_rate)
+
+    def to_json(self) -> dict[str, Any]:
+        return {"id": self.id, **self.values}
+
+    @classmethod
+    def from_json(cls, data: Any) -> EnvelopeState:  # noqa: ANN401 -- parsed JSON
+        """From :meth:`to_json`'s form, or a record / failing-state entry holding it under ``state``."""
+        if isinstance(data, dict) and isinstance(data.get("state"), dict):
+            data = {"id": data.get("id", -1), **data["state"]}
+        if not isinstance(data, dict):
+            raise UsageError("a state must be a JSON object with the dimensions' values")
+        missing = [d.name for d in DIMENSIONS if d.name not in data]
+        if missing:
+            raise UsageError(f"the state has no {', '.join(missing)}")
+        try:
+            values = {d.name: float(data[d.name]) for d in DIMENSIONS}
+            return cls(int(data.get("id", -1)), values)
+        except (TypeError, ValueError) as err:
+            raise UsageError(f"a state value is not a number: {err}") from err
+
+
+def config_for(max_bank: float, max_roll_rate: float) -> GuidanceConfig:
+    """The guidance configuration of a state's limits: runway at the origin, course 0, both turns; the
+    downrange given (fixed mode), no final and no planning margin, so that the plan's problem is the one
+    the bounds D and "feasible" are defined on (the constrained-planning definitions)."""
+    return GuidanceConfig(frame_id=FRAME_ID, runway_x=0.0, runway_y=0.0, runway_course=0.0,
+                          max_bank=max_bank, max_roll_rate=max_roll_rate, turn="auto", downrange_mode="fixed",
+                          final_length=0.0, planning_margin=0.0)
+
+
+# ------------------------------------------------------------------------------ feasibility bounds
+class Label(str, enum.Enum):
+    """What a bound says of a state."""
+
+    FEASIBLE = "feasible"
+    MARGINAL = "marginal"
+    INFEASIBLE = "infeasible"
+
+
+class BoundResult(NamedTuple):
+    """A bound's verdict on one state, with its numbers [m]."""
+
+    label: Label
+    shortest: float
+    """D: no flyable path is shorter."""
+    required: float
+    """The least downrange the bound calls feasible."""
+
+
+class FeasibilityBound(Protocol):
+    """A definition of which states the guidance must plan (registered by name in :data:`BOUNDS`)."""
+
+    name: str
+    description: str
+
+    def label(self, state: EnvelopeState) -> BoundResult:
+        """The label of ``state`` and the bound's numbers."""
+        ...
+
+
+FEASIBLE_RATIO = 1.15
+"""Feasible needs a downrange of at least this multiple of D ..."""
+ROLL_TURNS = 4.0
+"""... and of D plus the path flown during this many full-limit roll-ins (4 V max_bank / max_roll_rate),
+plus the roll-out from the initial bank (V |bank0| / max_roll_rate)."""
+
+
+@dataclass(frozen=True)
+class DubinsBound:
+    """The project's definition: D is the Dubins length with the bank limit's turn radius."""
+
+    name: str = "dubins"
+    description: str = (
+        "D = Dubins shortest path with R = V^2 / (g tan max_bank) to the threshold on the runway heading; "
+        f"feasible: downrange >= max({FEASIBLE_RATIO:g} D, D + {ROLL_TURNS:g} V max_bank / max_roll_rate "
+        "+ V |bank0| / max_roll_rate); marginal: D <= downrange below that; infeasible: downrange < D")
+
+    def label(self, state: EnvelopeState) -> BoundResult:
+        v, rate = state.airspeed, state.max_roll_rate
+        d = shortest_length(state.x, state.y, state.heading, radius_for(v, state.max_bank))
+        required = max(FEASIBLE_RATIO * d, d + ROLL_TURNS * v * state.max_bank / rate + v * abs(state.bank0) / rate)
+        return BoundResult(label_for(state.downrange, d, required), d, required)
+
+
+def label_for(downrange: float, shortest: float, required: float) -> Label:
+    """Feasible at or above ``required``, infeasible below ``shortest``, marginal between."""
+    if downrange >= required:
+        return Label.FEASIBLE
+    return Label.INFEASIBLE if downrange < shortest else Label.MARGINAL
+
+
+BOUNDS: dict[str, FeasibilityBound] = {}
+DEFAULT_BOUND = "dubins"
+
+
+def register_bound(bound: FeasibilityBound) -> None:
+    """Make ``bound`` selectable by ``--bound NAME`` (a later registration of a name replaces it)."""
+    BOUNDS[bound.name] = bound
+
+
+def bound_named(name: str) -> FeasibilityBound:
+    """The registered bound ``name`` (UsageError naming the known ones)."""
+    if name not in BOUNDS:
+        raise UsageError(f"unknown bound {name!r} (known: {', '.join(sorted(BOUNDS))})")
+    return BOUNDS[name]
+
+
+register_bound(DubinsBound())
+
+
+# ------------------------------------------------------------------------------ planning a state (workers)
+@functools.lru_cache(maxsize=PLANNER_CACHE)
+def planner_for(max_bank: float, max_roll_rate: float) -> Planner:
+    """This process's planner for a pair of limits (:func:`config_for`)."""
+    return Planner(config_for(max_bank, max_roll_rate))
+
+
+def code_fingerprint() -> str:
+    """Digest of the source of every module of :data:`PLANNING_PACKAGES` this process has imported.
+
+    Called in a worker before it plans (:func:`warm_worker`), where the modules imported are those of
+    this module's imports, the same in every worker. Runs compared or resumed must plan with the same
+    code: the planner is changed while sweeps run.
+    """
+    modules = sorted(name for name in sys.modules if name.split(".")[0] in PLANNING_PACKAGES)
+    digest = hashlib.sha256()
+    for name in modules:
+        path = getattr(sys.modules[name], "__file__", None)
+        if path:
+            digest.update(name.encode() + b"\0" + Path(path).read_bytes())
+    return digest.hexdigest()[:FINGERPRINT_LENGTH]
+
+
+@functools.cache
+def warm_worker() -> str:
+    """Compile and exercise the solver once in this process (later calls do nothing); its code fingerprint."""
+    fingerprint = code_fingerprint()
+    Planner(GuidanceConfig()).warm_up()
+    return fingerprint
+
+
+def verify_plan(plan: Plan, state: EnvelopeState) -> Verification:
+    """The project's independent check of a plan's published arrays against the state and its limits."""
+    return verify_path(
+        plan.arc_length, plan.x, plan.y, plan.heading, plan.curvature, plan.curvature_rate, plan.bank_angle,
+        start=(state.x, state.y, state.heading), end=RUNWAY_END, length=state.downrange,
+        airspeed=plan.airspeed, max_bank=state.max_bank, max_roll_rate=state.max_roll_rate,
+    )
+
+
+def _finite_or_none(v: float) -> float | None:
+    return float(v) if math.isfinite(v) else None
+
+
+def outcome(state: EnvelopeState, plan: Plan) -> dict[str, Any]:
+    """The JSON record of a state's plan (verified when OK); NaN numbers are None."""
+    check = verify_plan(plan, state) if plan.ok else None
+    return {
+        "id": state.id,
+        "state": dict(state.values),
+        "status": plan.status.name,
+        "message": plan.message,
+        "source": plan.source,
+        "stage": getattr(plan, "stage", ""),  # the planning stage, where the planner names it
+        "turn": plan.turn_direction,
+        "solve_time": plan.solve_time,
+        "linear_solves": plan.linear_solves,
+        "linear_solve_bound": plan.linear_solve_bound,
+        "shortest": _finite_or_none(plan.shortest),
+        "verified": None if check is None else check.ok,
+        "failures": [] if check is None else list(check.failures),
+    }
+
+
+def is_false_ok(record: dict[str, Any]) -> bool:
+    """An OK plan that fails the verification."""
+    return record["status"] == Status.OK.name and record["verified"] is False
+
+
+def verified_ok(record: dict[str, Any]) -> bool:
+    """An OK plan that passes the verification."""
+    return record["status"] == Status.OK.name and record["verified"] is True
+
+
+def plan_state(state: EnvelopeState) -> tuple[Plan, dict[str, Any]]:
+    """Plan one state exactly as the node does, with the downrange given; the plan and its record.
+
+    The record's ``cpu_time`` is this thread's CPU time for the plan and its check [s]: unlike the
+    wall time, it does not grow when other processes share the core.
+    """
+    t0 = time.thread_time()
+    plan = planner_for(state.max_bank, state.max_roll_rate).plan(state.sample(), downrange=state.downrange)
+    record = outcome(state, plan)
+    record["cpu_time"] = time.thread_time() - t0
+    return plan, record
+
+
+def run_chunk(spec: SweepSpec, ids: Sequence[int]) -> list[dict[str, Any]]:
+    """A task: plan the states ``ids`` of ``spec`` (in this worker process) and return their records."""
+    warm_worker()
+    return [plan_state(spec.state(i))[1] for i in ids]
+
+
+def comparable(records: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
+    """Records by id without the timing fields: equal for equal runs on any machine and cluster."""
+    return [{k: v for k, v in r.items() if k not in TIMING_FIELDS} for r in sorted(records, key=lambda r: r["id"])]
+
+
+# ------------------------------------------------------------------------------ results file
+def _read_results(path: Path, spec: SweepSpec) -> tuple[dict[int, dict[str, Any]], str]:
+    """The records (ids < spec.states) of a results file made with ``spec``'s seed and ranges, and its code."""
+    try:
+        lines = path.read_text().splitlines()
+        header = json.loads(lines[0]) if lines else {}
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as err:
+        raise UsageError(f"cannot resume from {path}: {err}") from err
+    if not isinstance(header, dict) or header.get("format") != RESULTS_FORMAT:
+        raise UsageError(f"cannot resume from {path}: not a results file of {PROG}")
+    try:
+        theirs = SweepSpec.from_json(header.get("spec"))
+    except UsageError as err:
+        raise UsageError(f"cannot resume from {path}: {err}") from err
+    if not spec.compatible(theirs):
+        raise UsageError(f"cannot resume from {path}: it was made with other options ({' '.join(theirs.options())}); "
+                         "give the same seed and ranges, or run without --resume to start over")
+    done: dict[int, dict[str, Any]] = {}
+    for line in lines[1:]:
+        try:
+            records = json.loads(line)["records"]
+        except (json.JSONDecodeError, KeyError, TypeError):
+            continue  # a line cut short by a kill: its states are planned again
+        done.update({r["id"]: r for r in records if r["id"] < spec.states})
+    return done, str(header.get("code", ""))
+
+
+class Recorder:
+    """A sweep's records: those of the results file resumed, then each finished chunk, appended to the file.
+
+    The file: a header line (format, spec, the workers' code fingerprint), then one line of records per
+    chunk. It is (re)written when the cluster is up (:meth:`start`), so that it names the code that plans.
+    """
+
+    def __init__(self, path: Path, spec: SweepSpec, resume: bool) -> None:
+        self.path, self.spec = path, spec
+        self.done, self.code = _read_results(path, spec) if resume and path.exists() else ({}, "")
+        self._file: Any = None
+
+    def start(self, code: str) -> None:
+        """The workers plan with ``code``: the file afresh, with the records kept as its first chunk."""
+        if self.code and code != self.code:
+            raise UsageError(f"cannot resume from {self.path}: it was planned with other planning code ({self.code}, "
+                             f"now {code}); run without --resume to start over")
+        self.code = code
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        tmp = self.path.with_name(self.path.name + ".tmp")
+        with tmp.open("w") as f:
+            f.write(json.dumps({"format": RESULTS_FORMAT, "spec": self.spec.to_json(), "code": code}) + "\n")
+            if self.done:
+                f.write(json.dumps({"records": [self.done[i] for i in sorted(self.done)]}) + "\n")
+        tmp.replace(self.path)
+        self._file = self.path.open("a")
+
+    def keep(self, records: list[dict[str, Any]]) -> None:
+        """One finished chunk, on disk (flushed) before the next one is taken."""
+        self._file.write(json.dumps({"records": records}) + "\n")
+        self._file.flush()
+        self.done.update({r["id"]: r for r in records})
+
+    def close(self) -> None:
+        if self._file is not None:
+            self._file.close()
+
+
+# ------------------------------------------------------------------------------ Dask
+class SweepStoppedError(Exception):
+    """``--stop-after-chunks`` reached: the sweep stops as an interrupt would."""
+
+
+class Progress:
+    """A progress bar on stderr: one updating line on a terminal, else a line per tenth."""
+
+    WIDTH = 30
+    PERIOD = 0.2
+    """s between redraws on a terminal."""
+
+    def __init__(self, total: int, enabled: bool = True) -> None:
+        self.total, self.enabled = total, enabled and total > 0
+        self.tty = sys.stderr.isatty()
+        self.t0 = time.perf_counter()
+        self._last, self._tenth = 0.0, 0
+
+    def __call__(self, done: int) -> None:
+        if not self.enabled:
+            return
+        now = time.perf_counter()
+        finished = done >= self.total
+        if self.tty and not finished and now - self._last < self.PERIOD:
+            return
+        if not self.tty and not finished and 10 * done < (self._tenth + 1) * self.total:
+            return
+        self._last, self._tenth = now, 10 * done // self.total
+        rate = done / max(now - self.t0, 1e-9)
+        bar = "#" * round(self.WIDTH * done / self.total)
+        left = (self.total - done) / rate if rate > 0 else math.inf
+        text = (f"{PROG}: [{bar:<{self.WIDTH}}] {done}/{self.total} states ({100.0 * done / self.total:.0f}%), "
+                f"{rate:.0f} plans/s, {left:.0f} s left")
+        end = "\n" if finished or not self.tty else ""
+        print(("\r" if self.tty else "") + text, end=end, file=sys.stderr, flush=True)
+
+
+@contextlib.contextmanager
+def _sigint_ignored() -> Iterator[None]:
+    """SIGINT ignored meanwhile (in the main thread): worker processes started now inherit it, so a Ctrl-C
+    at the terminal reaches only this process, which keeps the finished chunks and closes the cluster."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
+
+
+@contextlib.contextmanager
+def dask_client(workers: int, scheduler: str | None) -> Iterator[tuple[Any, str]]:
+    """A Dask client of a new LocalCluster (processes, one thread each) or of ``scheduler``, its workers
+    warmed, and their code fingerprint (UsageError if they differ)."""
+    from dask.distributed import Client, LocalCluster
+
+    cluster = None
+    try:
+        if scheduler:
+            client = Client(scheduler, timeout=CONNECT_TIMEOUT)
+        else:
+            with _sigint_ignored():
+                cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                                       dashboard_address=LOCAL_HTTP, silence_logs=logging.ERROR)
+            client = Client(cluster)
+    except (OSError, TimeoutError, RuntimeError) as err:  # RuntimeError: a LocalCluster worker did not start
+        raise UsageError(f"cannot start or reach the Dask cluster: {err}") from err
+    try:
+        codes = set(client.run(warm_worker).values())
+        if len(codes) != 1:
+            raise UsageError(f"the workers plan with different code ({', '.join(sorted(codes))}): it changed on disk "
+                             "while they started, or they run different installs")
+        yield client, codes.pop()
+    finally:
+        with contextlib.suppress(Exception):  # a cluster hit by the same Ctrl-C: nothing left to keep
+            client.close()
+            if cluster is not None:
+                cluster.close()
+
+
+def cores(client: Any) -> int:  # noqa: ANN401 -- a dask.distributed.Client
+    """Worker threads of the cluster (= worker cores: one thread per worker process)."""
+    return sum(w["nthreads"] for w in client.scheduler_info()["workers"].values())
+
+
+def sweep(client: Any, spec: SweepSpec, todo: Sequence[int], chunk_size: int,  # noqa: ANN401
+          on_chunk: Callable[[list[dict[str, Any]]], None], stop_after: int = 0) -> float:
+    """Plan the ids ``todo`` in chunks on the cluster, ``on_chunk`` per finished chunk; the wall time [s].
+
+    KeyboardInterrupt (or :class:`SweepStoppedError` after ``stop_after`` > 0 chunks) cancels the rest.
+    """
+    from dask.distributed import as_completed
+
+    t0 = time.perf_counter()
+    futures = [client.submit(run_chunk, spec, list(todo[i:i + chunk_size]), pure=False)
+               for i in range(0, len(todo), chunk_size)]
+    try:
+        for finished, future in enumerate(as_completed(futures), start=1):
+            on_chunk(future.result())
+            if stop_after and finished >= stop_after and finished < len(futures):
+                raise SweepStoppedError
+    finally:
+        client.cancel([f for f in futures if not f.done()])
+    return time.perf_counter() - t0
+
+
+@dataclass
+class Throughput:
+    """A timed sweep: plans and worker cores over the wall time of the planning (after the warm-up)."""
+
+    plans: int
+    cores: int
+    seconds: float
+    planner_seconds: float = 0.0
+    """Sum of the plans' own ``solve_time``."""
+    cpu_seconds: float = 0.0
+    """Sum of the workers' CPU time for the plans and their checks (records' ``cpu_time``)."""
+
+    @property
+    def per_core(self) -> float:
+        return self.plans / self.seconds / self.cores if self.seconds > 0 and self.plans else math.nan
+
+    @property
+    def per_cpu_second(self) -> float:
+        """Plans per CPU-second of a worker: the throughput per core of a core not shared with other work."""
+        return self.plans / self.cpu_seconds if self.cpu_seconds > 0 else math.nan
+
+    @property
+    def availability(self) -> float:
+        """Fraction of the worker cores' wall time the workers got the CPU (the rest went to other processes
+        or to waiting for tasks)."""
+        return self.cpu_seconds / (self.seconds * self.cores) if self.seconds > 0 and self.plans else math.nan
+
+    @property
+    def planner_share(self) -> float:
+        """Fraction of the worker cores' wall time spent in ``Planner.plan`` (the rest: the sweep's own work)."""
+        return self.planner_seconds / (self.seconds * self.cores) if self.seconds > 0 and self.plans else math.nan
+
+    def to_json(self) -> dict[str, Any]:
+        return {"plans": self.plans, "cores": self.cores, "seconds": self.seconds,
+                "plans_per_s_per_core": self.per_core, "planner_seconds": self.planner_seconds,
+                "planner_share": self.planner_share, "cpu_seconds": self.cpu_seconds,
+                "plans_per_cpu_second": self.per_cpu_second, "cpu_availability": self.availability}
+
+
+class ClusterOptions(NamedTuple):
+    """Where and how a sweep runs."""
+
+    workers: int
+    scheduler: str | None
+    chunk_size: int
+    stop_after: int = 0
+
+
+def timed_sweep(spec: SweepSpec, todo: Sequence[int], options: ClusterOptions, recorder: Any,  # noqa: ANN401
+                progress: Progress) -> Throughput:
+    """Plan ``todo`` on a cluster of its own: ``recorder.start(code)`` once it is up, ``recorder.keep``
+    per finished chunk, with the progress bar; the throughput."""
+    if not todo:
+        return Throughput(0, 0, 0.0)
+    planned, planner_seconds, cpu_seconds = [0], [0.0], [0.0]
+
+    def chunk_done(records: list[dict[str, Any]]) -> None:
+        recorder.keep(records)
+        planned[0] += len(records)
+        planner_seconds[0] += sum(r["solve_time"] for r in records)
+        cpu_seconds[0] += sum(r["cpu_time"] for r in records)
+        progress(planned[0])
+
+    with dask_client(options.workers, options.scheduler) as (client, code):
+        recorder.start(code)
+        n = cores(client)
+        progress.t0 = time.perf_counter()
+        seconds = sweep(client, spec, todo, options.chunk_size, chunk_done, options.stop_after)
+    return Throughput(len(todo), n, seconds, planner_seconds[0], cpu_seconds[0])
+
+
+class _Collector:
+    """A recorder that only keeps the records in memory (the scaling run)."""
+
+    def __init__(self) -> None:
+        self.records: list[dict[str, Any]] = []
+        self.code = ""
+
+    def start(self, code: str) -> None:
+        self.code = code
+
+    def keep(self, records: list[dict[str, Any]]) -> None:
+        self.records.extend(records)
+
+
+def measure_scaling(spec: SweepSpec, options: ClusterOptions, quiet: bool) -> tuple[Throughput, _Collector]:
+    """The whole sample on a 1-worker LocalCluster: its throughput and records (to compare with N workers)."""
+    if not quiet:
+        print(f"{PROG}: scaling: the sample on 1 worker first, then on {options.workers}", file=sys.stderr)
+    collector = _Collector()
+    one = timed_sweep(spec, range(spec.states), options._replace(workers=1), collector,
+                      Progress(spec.states, not quiet))
+    return one, collector
+
+
+# ------------------------------------------------------------------------------ replay
+class Branch(NamedTuple):
+    """One turn branch solved as the planner solves it, with the homotopy's path at every RK4 step."""
+
+    name: str
+    psi0: float
+    distance: float
+    """Length unit of ``result`` [m] (distance to the threshold)."""
+    result: hc.ApproachResult
+
+
+def alpha_paths(state: EnvelopeState) -> list[Branch]:
+    """The seed's homotopy on each turn branch of the state's nondimensional problem, with ``record=True``.
+
+    The problem as the planner builds it: runway frame, unit length = the distance to the threshold,
+    ``turn_branches`` of the runway-frame heading, kappa0 from the (clamped) initial bank, the
+    configured nodes and homotopy steps; the limits are not in it (they are checked on the result).
+    """
+    planner = planner_for(state.max_bank, state.max_roll_rate)
+    cfg, sample = planner.cfg, state.sample()
+    xr, yr = cfg.threshold.to_runway(sample.x, sample.y)
+    dist = math.hypot(xr, yr)
+    kappa0 = initial_curvature(sample, cfg) * dist
+    right, left = hc.turn_branches(cfg.threshold.heading_to_runway(sample.heading))
+    branches = []
+    for name, psi0 in (("right", right), ("left", left)):
+        problem = hc.ApproachProblem(xr / dist, yr / dist, psi0, state.downrange / dist, cfg.nodes, kappa0)
+        branches.append(Branch(name, psi0, dist, hc.solve(problem, hc.HomotopyOptions(steps=cfg.steps), record=True)))
+    return branches
+
+
+def replay(state: EnvelopeState, bound: FeasibilityBound, plot: str | None) -> int:
+    """Re-plan one state in this process; print the plan, its check and the homotopy's record of each branch."""
+    from . import envelope_report
+
+    warm_worker()  # the plan's solve_time without the kernels' loading
+    plan, record = plan_state(state)
+    branches = alpha_paths(state)
+    print(envelope_report.replay_text(state, record, bound, plan, branches))
+    if plot:
+        from .envelope_figures import alpha_path_figure
+
+        alpha_path_figure(plot, state, branches)
+        print(f"alpha paths: {plot}")
+    return 0
+
+
+def replay_command(spec: SweepSpec, bound: str, state_id: int) -> str:
+    """The one command that re-plans state ``state_id`` of this sweep."""
+    extra = ["--bound", bound] if bound != DEFAULT_BOUND else []
+    return " ".join([PROG, "--replay-state", str(state_id), *spec.options(), *extra])
+
+
+# ------------------------------------------------------------------------------ CLI
+class _Parser(argparse.ArgumentParser):
+    """Usage errors as :class:`UsageError` (one line, exit code 2, no usage text)."""
+
+    def error(self, message: str) -> None:  # type: ignore[override]
+        raise UsageError(message)
+
+
+def _range_option(p: argparse.ArgumentParser, d: Dimension) -> None:
+    lo, hi = d.limits
+    p.add_argument(d.option, nargs="+", type=float, metavar="V", dest=d.name,
+                   help=f"{d.help} [{d.unit}]: LOW HIGH, or one value (default {d.low:g} {d.high:g}; "
+                        f"within [{lo:g}, {hi:g}])")
+
+
+def parse_args(args: list[str] | None) -> argparse.Namespace:
+    """The command line of ``homotopy_guidance_envelope``."""
+    paragraphs = __doc__.split("\n\n")
+    p = _Parser(prog=PROG, description=f"{paragraphs[0]} {paragraphs[2]}", epilog=paragraphs[-1])
+    p.add_argument("--states", type=int, default=DEFAULT_STATES, help=f"states sampled (default {DEFAULT_STATES})")
+    p.add_argument("--seed", type=int, default=DEFAULT_SEED, help=f"seed, >= 0 (default {DEFAULT_SEED})")
+    for d in DIMENSIONS:
+        _range_option(p, d)
+    p.add_argument("--bound", default=DEFAULT_BOUND, help=f"feasibility bound by name (default {DEFAULT_BOUND})")
+    p.add_argument("--workers", type=int, default=len(os.sched_getaffinity(0)),
+                   help="LocalCluster worker processes, one thread each (default: the cores)")
+    p.add_argument("--scheduler", help="address of a running Dask scheduler to use instead of a LocalCluster")
+    p.add_argument("--chunk-size", type=int, default=DEFAULT_CHUNK, help=f"states per task (default {DEFAULT_CHUNK})")
+    p.add_argument("--report", help="write the markdown report there, and its figures next to it (<stem>_*.png)")
+    p.add_argument("--json", default=DEFAULT_JSON, help=f"summary JSON (default {DEFAULT_JSON})")
+    p.add_argument("--results", help=f"per-chunk results, JSON lines (default: the JSON path with {RESULTS_SUFFIX})")
+    p.add_argument("--resume", action="store_true", help="continue the sweep of the results file")
+    p.add_argument("--scaling", action="store_true", help="first time the same sample on 1 worker (1 -> N ratio)")
+    p.add_argument("--stop-after-chunks", type=int, default=0, metavar="K",
+                   help="for tests: stop as Ctrl-C would once K chunks are recorded")
+    p.add_argument("--quiet", action="store_true", help="no progress on stderr")
+    replay_group = p.add_mutually_exclusive_group()
+    replay_group.add_argument("--replay-state", type=int, metavar="ID", help="re-plan state ID of the sweep, verbosely")
+    replay_group.add_argument("--replay-json", metavar="FILE", help="re-plan the state in FILE (JSON), verbosely")
+    p.add_argument("--plot", metavar="FILE", help="replay: write the homotopy's alpha paths there (PNG)")
+    return p.parse_args(args)
+
+
+def spec_from(ns: argparse.Namespace) -> SweepSpec:
+    """The sweep's spec from the options (UsageError for a bad count, seed or range)."""
+    if ns.states < 1:
+        raise UsageError(f"--states must be >= 1, got {ns.states}")
+    if ns.seed < 0:
+        raise UsageError(f"--seed must be >= 0, got {ns.seed}")
+    ranges = []
+    for d in DIMENSIONS:
+        given = getattr(ns, d.name) or [d.low, d.high]
+        if len(given) > 2:
+            raise UsageError(f"{d.option} takes LOW HIGH or one value, got {len(given)} values")
+        lo, hi = given[0], given[-1]
+        if not (d.limits[0] <= lo <= hi <= d.limits[1]):
+            raise UsageError(f"{d.option} {lo:g} {hi:g}: needs {d.limits[0]:g} <= LOW <= HIGH <= {d.limits[1]:g} "
+                             f"[{d.unit}]")
+        ranges.append((float(lo), float(hi)))
+    return SweepSpec(ns.seed, ns.states, tuple(ranges))
+
+
+def _check_options(ns: argparse.Namespace) -> None:
+    """UsageError for options that do not go together or outputs that cannot be written."""
+    if ns.workers < 1 or ns.chunk_size < 1 or ns.stop_after_chunks < 0:
+        raise UsageError("--workers and --chunk-size must be >= 1, --stop-after-chunks >= 0")
+    if ns.scaling and (ns.scheduler or ns.resume or ns.workers < 2):
+        raise UsageError("--scaling times a fresh sweep on LocalClusters: needs --workers >= 2, "
+                         "no --scheduler, no --resume")
+    if ns.plot and ns.replay_state is None and not ns.replay_json:
+        raise UsageError("--plot goes with --replay-state or --replay-json")
+    try:
+        for path, option in ((ns.json, "--json"), (results_path(ns), "--results"), (ns.report, "--report")):
+            if path:
+                check_output_path(path, option, overwrite=True)
+        if ns.report:
+            check_report_path(figure_paths(ns.report)["maps"], "--report")
+    except OutputError as err:
+        raise UsageError(str(err)) from err
+
+
+def results_path(ns: argparse.Namespace) -> Path:
+    return Path(ns.results) if ns.results else Path(ns.json).with_suffix(RESULTS_SUFFIX)
+
+
+def figure_paths(report: str) -> dict[str, Path]:
+    """The report's figures: next to it, named after it (docs/envelope.md -> docs/envelope_maps.png, ...)."""
+    p = Path(report)
+    return {name: p.with_name(f"{p.stem}_{name}.png") for name in ("maps", "margin")}
+
+
+def main(args: list[str] | None = None) -> int:
+    """Console script ``homotopy_guidance_envelope``."""
+    argv = sys.argv[1:] if args is None else list(args)
+    try:
+        ns = parse_args(argv)
+        bound = bound_named(ns.bound)
+        if ns.replay_json:
+            return replay(_state_file(ns.replay_json), bound, ns.plot)
+        spec = spec_from(ns)
+        if ns.replay_state is not None:
+            if ns.replay_state < 0:
+                raise UsageError(f"--replay-state must be >= 0, got {ns.replay_state}")
+            return replay(spec.state(ns.replay_state), bound, ns.plot)
+        _check_options(ns)
+        return run(ns, spec, bound, argv)
+    except UsageError as err:
+        print(f"{PROG}: error: {err}", file=sys.stderr)
+        return EXIT_USAGE
+
+
+def _state_file(path: str) -> EnvelopeState:
+    try:
+        return EnvelopeState.from_json(json.loads(Path(path).read_text()))
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as err:
+        raise UsageError(f"cannot read the state {path}: {err}") from err
+
+
+def run(ns: argparse.Namespace, spec: SweepSpec, bound: FeasibilityBound, argv: list[str]) -> int:
+    """The sweep (resumed if asked), then the summary, the JSON and the report; the exit code."""
+    machine = {"cpus": os.cpu_count(), "load_average_1min": os.getloadavg()[0]}  # before this run's own load
+    options = ClusterOptions(ns.workers, ns.scheduler, ns.chunk_size, ns.stop_after_chunks)
+    recorder = Recorder(results_path(ns), spec, ns.resume)
+    if ns.resume and not ns.quiet:
+        print(f"{PROG}: resuming: {len(recorder.done)} of {spec.states} states in {recorder.path}", file=sys.stderr)
+    scaling = measure_scaling(spec, options, ns.quiet) if ns.scaling else None
+    todo = [i for i in range(spec.states) if i not in recorder.done]
+    try:
+        throughput = timed_sweep(spec, todo, options, recorder, Progress(len(todo), not ns.quiet))
+    except (KeyboardInterrupt, SweepStoppedError):
+        print(f"\n{PROG}: interrupted: {len(recorder.done)} of {spec.states} states done, kept in {recorder.path}; "
+              "the same command with --resume continues", file=sys.stderr)
+        return EXIT_INTERRUPTED
+    finally:
+        recorder.close()
+    records = [recorder.done[i] for i in range(spec.states)]
+    info = _run_info(ns, argv, machine, throughput, recorder.code)
+    if scaling is not None:
+        info["scaling"] = _scaling_info(scaling, throughput, records, recorder.code)
+    return _report(ns, spec, bound, records, info)
+
+
+def _run_info(ns: argparse.Namespace, argv: list[str], machine: dict[str, Any], throughput: Throughput,
+              code: str) -> dict[str, Any]:
+    """How the sweep ran: command, code, cluster, machine, throughput."""
+    return {"command": " ".join([PROG, *argv]), "code": code, "cluster": ns.scheduler or "LocalCluster",
+            "chunk_size": ns.chunk_size, "throughput": throughput.to_json(), "machine": machine}
+
+
+def _scaling_info(scaling: tuple[Throughput, _Collector], many: Throughput, records: list[dict[str, Any]],
+                  code: str) -> dict[str, Any]:
+    """The 1 -> N worker speedup, and whether both runs gave the same per-state results (and code)."""
+    one, collector = scaling
+    differing = [a["id"] for a, b in zip(comparable(collector.records), comparable(records), strict=True) if a != b]
+    return {"one": one.to_json(), "many": many.to_json(),
+            "speedup": one.seconds / many.seconds if many.seconds > 0 else math.nan,
+            "same_results": not differing, "differing_ids": differing[:MAX_DIFFERING],
+            "same_code": collector.code == code}
+
+
+def _report(ns: argparse.Namespace, spec: SweepSpec, bound: FeasibilityBound, records: list[dict[str, Any]],
+            info: dict[str, Any]) -> int:
+    from . import envelope_report
+
+    labels = [bound.label(EnvelopeState.from_json(r)) for r in records]
+    summary = envelope_report.summarise(spec, bound, records, labels, info)
+    Path(ns.json).parent.mkdir(parents=True, exist_ok=True)
+    Path(ns.json).write_text(json.dumps(envelope_report.json_safe(summary), indent=1) + "\n")
+    if ns.report:
+        from .envelope_figures import write_figures
+
+        figures = figure_paths(ns.report)
+        write_figures(figures, spec, records, labels)
+        Path(ns.report).write_text(envelope_report.markdown(summary, figures, Path(ns.report).parent, ns.json))
+    print(envelope_report.summary_text(summary, ns.json, ns.report))
+    return EXIT_FALSE_OK if summary["false_ok"]["count"] else 0
+
+
+if __name__ == "__main__":
+    # run the package's module, not a second copy named __main__ (one bound registry, one Label class)
+    from homotopy_guidance.envelope import main as package_main
+
+    sys.exit(package_main())
