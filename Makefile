@@ -72,6 +72,29 @@ soak: setup
 	mkdir -p build
 	$(ACTIVATE) && python bench/soak.py --out docs/soak.md
 
+# JSBSim: every bundled scenario flown engine out on the c172p and the c182 (homotopy_guidance_sim
+# --model jsbsim:NAME, lock-step with the node), a wind and a sensor-noise flight; writes
+# docs/jsbsim.md (one table, the autopilot's gains and roll steps) and docs/jsbsim/*.png. ~3 min.
+.PHONY: jsbsim
+jsbsim: setup
+	$(ACTIVATE) && python -m homotopy_guidance.jsbsim_report --out docs/jsbsim.md
+
+# Envelope: the certification sweep (homotopy_guidance_envelope, docs/envelope.md) on a Dask LocalCluster of
+# both cores: every sampled state planned by the node's planner, every OK plan verified, coverage and false OKs,
+# maps docs/envelope_*.png, summary docs/envelope.json, the 1 -> 2 worker scaling timed in the same run
+# (--scaling). Per-chunk results for --resume in build/envelope/. Exit code 1 if an OK plan fails the check.
+# envelope-large: 1e5 states; prints the throughput (plans/s per worker core), report docs/envelope_large.md.
+.PHONY: envelope envelope-large
+envelope: setup
+	mkdir -p build/envelope
+	$(ACTIVATE) && OPENBLAS_NUM_THREADS=1 homotopy_guidance_envelope --workers 2 --scaling \
+		--report docs/envelope.md --json docs/envelope.json --results build/envelope/envelope.results.jsonl
+
+envelope-large: setup
+	mkdir -p build/envelope
+	$(ACTIVATE) && OPENBLAS_NUM_THREADS=1 homotopy_guidance_envelope --states 100000 --workers 2 \
+		--report docs/envelope_large.md --json build/envelope/large.json
+
 clean:
 	rm -rf .venv ros2_ws/build ros2_ws/install ros2_ws/log build .pytest_cache .ruff_cache .hypothesis
 

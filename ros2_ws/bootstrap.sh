@@ -69,7 +69,11 @@ log "colcon build"
 source "$VENV/bin/activate"
 export AMENT_PREFIX_PATH="$VENV" CMAKE_PREFIX_PATH="$VENV"
 cd "$WS"
-colcon --log-base "$WS/log" build \
+# colcon's ament prefix-path extension reads AMENT_PREFIX_PATH to chain colcon workspaces; the venv
+# is the wheels' prefix, not a colcon workspace (no local_setup.*), so the extension would only warn
+# and skip it: it has nothing to add here and is left out (COLCON_EXTENSION_BLOCKLIST, this call only).
+# CMake still gets AMENT_PREFIX_PATH for the ament index.
+COLCON_EXTENSION_BLOCKLIST=colcon_core.prefix_path.ament colcon --log-base "$WS/log" build \
     --base-paths "$WS/src" --build-base "$WS/build" --install-base "$WS/install" \
     --symlink-install --event-handlers summary+ \
     --cmake-args -DBUILD_TESTING=OFF -DPython3_EXECUTABLE="$PY"

@@ -21,7 +21,10 @@ same attribute names as the rclpy messages). Validity is not judged here: every 
 
 Writing: :class:`OutputBag` (mcap by default) writes each message when it is given and always
 closes the storage properly (``finally``), so a replay that fails half-way leaves a bag that opens
-with everything written before the failure.
+with everything written before the failure. The layout is rosbag2's (``ros2 bag record -o NAME``):
+the bag is the directory ``NAME`` holding ``NAME_0.mcap`` (or ``NAME_0.db3``) and ``metadata.yaml``
+(rosbags' own writer names the file ``NAME.mcap``; :class:`Rosbag2Writer` renames it as it is
+created, so the metadata inside the file and in ``metadata.yaml`` name the file it is in).
 
 Every failure is a :class:`BagError` with a message for a person; the CLIs exit with code 2.
 """
@@ -46,6 +49,9 @@ from rosbags.interfaces import (
     QosTime,
 )
 from rosbags.rosbag2 import Reader, ReaderError, StoragePlugin, Writer, WriterError
+from rosbags.rosbag2.enums import CompressionMode
+from rosbags.rosbag2.storage_mcap import McapWriter
+from rosbags.rosbag2.storage_sqlite3 import Sqlite3Writer
 from rosbags.serde import SerdeError
 from rosbags.typesys import Stores, TypesysError, get_types_from_msg, get_typestore
 from rosbags.typesys.store import Typestore
@@ -347,8 +353,50 @@ def qos(transient_local: bool = False, reliable: bool = True, depth: int = 10) -
                never, never, QosLiveliness.AUTOMATIC, never, False)
 
 
+def first_storage_file(bag: Path, storage: str = "mcap") -> Path:
+    """rosbag2's name of a bag's first storage file: ``NAME_0.mcap`` (or ``.db3``) in the bag directory ``NAME``."""
+    return bag / f"{bag.name}_0{SUFFIX[storage]}"
+
+
+class _McapFile(McapWriter):
+    """rosbags' mcap storage, its file renamed from ``NAME.mcap`` to ``NAME_0.mcap`` once created (header only)."""
+
+    def __init__(self, path: Path, compression: CompressionMode) -> None:
+        super().__init__(path, compression)
+        self.bio.close()
+        target = first_storage_file(path, "mcap")
+        self.path.replace(target)
+        self.path, self.bio = target, target.open("ab")
+
+
+class _Sqlite3File(Sqlite3Writer):
+    """rosbags' sqlite3 storage, its file renamed from ``NAME.db3`` to ``NAME_0.db3`` once created (schema only)."""
+
+    def __init__(self, path: Path, compression: CompressionMode) -> None:
+        super().__init__(path, compression)
+        self.conn.close()  # the schema script ran outside a transaction: it is all in the file
+        target = first_storage_file(path, "sqlite3")
+        self.path.replace(target)
+        self.path = target
+        self.conn = sqlite3.connect(f"file:{target}", uri=True)
+        self.cursor = self.conn.cursor()
+
+
+class Rosbag2Writer(Writer):
+    """rosbags' Writer with rosbag2's file name: ``NAME_0.mcap`` or ``NAME_0.db3`` in the bag directory ``NAME``.
+
+    Writer.close names in ``metadata.yaml`` (and in the metadata stored in the file) the file its
+    storage has, so renaming the storage file as it is created keeps both right.
+    """
+
+    STORAGE_PLUGINS = {StoragePlugin.MCAP: _McapFile, StoragePlugin.SQLITE3: _Sqlite3File}
+
+
 class OutputBag:
     """A rosbag2 being written message by message; :meth:`close` (always called) keeps what was written.
+
+    ``path`` is the bag directory, as ``ros2 bag record -o``: it must not exist, and it holds
+    ``<name>_0.mcap`` (or ``.db3``, :attr:`storage_file`) and ``metadata.yaml``.
 
     Use as a context manager. Unlike rosbags' own ``Writer`` context manager, which aborts on an
     exception (no summary, no metadata.yaml), this one closes the storage normally in ``finally``.
@@ -362,7 +410,9 @@ class OutputBag:
             raise BagError(f"{self.path} exists already; not overwriting it")
         self.store = typestore()
         self.counts: dict[str, int] = {}
-        self._writer = Writer(self.path, version=Writer.VERSION_LATEST, storage_plugin=STORAGES[storage])
+        self.storage_file = first_storage_file(self.path, storage)
+        """The storage file inside the bag directory (rosbag2's name)."""
+        self._writer = Rosbag2Writer(self.path, version=Writer.VERSION_LATEST, storage_plugin=STORAGES[storage])
         self._connections: dict[str, Any] = {}
         try:
             self.path.parent.mkdir(parents=True, exist_ok=True)

@@ -2,8 +2,10 @@
 
 Starts ``homotopy_guidance_node`` with the installed default parameters file plus the
 scenario's runway and glide settings, publishes an engine-out aircraft state (4 km abeam
-the threshold, heading downwind) until the node answers with a plan, prints the plan and
-the bank commands it sends, and writes a plot of the path over the runway.
+the threshold, heading downwind) until the node answers with a plan, prints what a pilot or
+integrator reads of it (status and source, the turn, the largest bank, the time to the threshold,
+the path margin; headings true, in degrees) and the bank commands it sends, and writes a plot of
+the path over the runway.
 """
 
 from __future__ import annotations
@@ -14,8 +16,15 @@ import subprocess
 import sys
 import time
 from pathlib import Path
+from typing import Any
 
+import numpy as np
+
+from homotopy_guidance.config import GuidanceConfig, settings_from
+from homotopy_guidance.conversions import plan_of_message
+from homotopy_guidance.frames import course_to_true_heading
 from homotopy_guidance.params import BY_FIELD, load_params_file, write_params_file
+from homotopy_guidance.planner import Plan, StateSample, Status, speed
 from homotopy_guidance.processes import TOOL_DOMAINS, SpawnError, isolate_dds, spawn_node, stop_node
 
 RUNWAY_LENGTH = 2500.0  # m, drawn only
@@ -23,19 +32,33 @@ SCENARIO = {"x": 0.0, "y": 4000.0, "altitude": 800.0, "heading": math.pi, "airsp
 OVERRIDES = {"downrange_mode": "glide", "glide_ratio": 12.0, "runway_x": 0.0, "runway_y": 0.0,
              "runway_course": 0.0, "runway_elevation": 0.0, "frame_id": "map"}
 """The scenario's guidance settings (config fields) on top of the installed parameters file."""
+SOURCE_TEXT = {"homotopy": "homotopy optimum", "geometric": "geometric fallback (turns and straights)"}
+"""Plan.source as the report says it."""
+TURN_NAMES = {1: "left", -1: "right", 0: "no net turn"}
+"""ApproachPath.turn_direction (TURN_LEFT, TURN_RIGHT, TURN_STRAIGHT) as a pilot says it."""
 
 
-def start_node(out: Path) -> subprocess.Popen:
-    """The guidance node with the installed params file and the scenario's overrides (log: out/node.log)."""
+def node_values() -> dict[str, Any]:
+    """The node's parameter values (schema names): the installed params file plus the scenario's OVERRIDES."""
     from ament_index_python.packages import get_package_share_directory
 
     installed = Path(get_package_share_directory("homotopy_guidance")) / "config" / "guidance.yaml"
-    values = {**load_params_file(installed), **{BY_FIELD[f].name: v for f, v in OVERRIDES.items()}}
+    return {**load_params_file(installed), **{BY_FIELD[f].name: v for f, v in OVERRIDES.items()}}
+
+
+def start_node(out: Path, values: dict[str, Any]) -> subprocess.Popen:
+    """The guidance node with the parameter ``values`` (written to out/params.yaml; log: out/node.log)."""
     params = write_params_file(values, out / "params.yaml")
     try:
         return spawn_node(str(params), sim_time=False, log_path=out / "node.log")
     except SpawnError as err:
         sys.exit(str(err))
+
+
+def scenario_sample(stamp: float) -> StateSample:
+    """The scripted engine-out state at ``stamp`` (s)."""
+    return StateSample(stamp, OVERRIDES["frame_id"], SCENARIO["x"], SCENARIO["y"], SCENARIO["altitude"],
+                       SCENARIO["heading"], SCENARIO["airspeed"])
 
 
 def fly(proc: subprocess.Popen, timeout: float) -> tuple[object, list]:
@@ -44,7 +67,6 @@ def fly(proc: subprocess.Popen, timeout: float) -> tuple[object, list]:
     from homotopy_guidance_msgs.msg import AircraftState, ApproachPath, BankCommand
 
     from homotopy_guidance import conversions
-    from homotopy_guidance.planner import StateSample
     from homotopy_guidance.qos import qos_profile_latched, qos_profile_reliable
 
     rclpy.init()
@@ -56,9 +78,7 @@ def fly(proc: subprocess.Popen, timeout: float) -> tuple[object, list]:
 
     def publish() -> None:
         now = node.get_clock().now().nanoseconds / conversions.NANOSECONDS
-        pub.publish(conversions.sample_to_state(StateSample(now, OVERRIDES["frame_id"], SCENARIO["x"], SCENARIO["y"],
-                                                            SCENARIO["altitude"], SCENARIO["heading"],
-                                                            SCENARIO["airspeed"])))
+        pub.publish(conversions.sample_to_state(scenario_sample(now)))
 
     node.create_timer(0.1, publish)
     deadline, plan, settle = time.monotonic() + timeout, None, math.inf
@@ -78,24 +98,59 @@ def fly(proc: subprocess.Popen, timeout: float) -> tuple[object, list]:
     return plan, commands
 
 
-def report(plan: object, commands: list) -> str:
-    """The plan as text: summary, a few rows along the path, the bank commands received."""
+def degrees_text(angle: float, spec: str = ".1f") -> str:
+    """An angle in rad as degrees text, without the sign of one that shows as zero ("-0.0")."""
+    text = format(math.degrees(angle), spec)
+    return text[1:] if text.startswith("-") and not text.strip("-0.") else text
+
+
+def compass(yaw: float) -> float:
+    """True heading (deg, clockwise from north, [0, 360)) of an ENU yaw (rad), as a pilot reads it."""
+    return course_to_true_heading(yaw)
+
+
+def turn_text(plan: Plan) -> str:
+    """'left, 180 deg (heading 270 -> 090)': the plan's turn direction and its net heading change."""
+    heading = np.unwrap(plan.heading)
+    net = math.degrees(float(heading[-1] - heading[0]))
+    headings = f"heading {compass(plan.heading[0]):03.0f} -> {compass(plan.heading[-1]):03.0f}"
+    if plan.turn_direction == 0:
+        return f"{TURN_NAMES[0]} ({headings})"
+    return f"{TURN_NAMES[plan.turn_direction]}, {abs(net):.0f} deg ({headings})"
+
+
+def report(msg: object, commands: list, cfg: GuidanceConfig, airspeed: float) -> str:
+    """What a pilot or integrator reads of a plan: status and source, the turn, the largest bank, the time
+    to the threshold (downrange / airspeed, s) and the path margin (downrange - D, m); then a few rows
+    along the path and the bank commands received.
+
+    ``msg`` is the node's approach_path, ``cfg`` its settings, ``airspeed`` (m/s) the speed it planned for.
+    """
+    plan = plan_of_message(msg)
+    banks = np.degrees(plan.bank_angle)
+    worst = int(np.argmax(np.abs(banks)))
+    wing = "level" if banks[worst] == 0.0 else ("left wing down" if banks[worst] < 0.0 else "right wing down")
     n = len(plan.x)
     lines = [
-        f"status {plan.status} ({plan.message}), turn {'left' if plan.turn_direction > 0 else 'right'}, "
-        f"downrange {plan.downrange:.0f} m, cost {plan.cost:.3e} 1/m^3, "
-        f"max bank {math.degrees(max(abs(b) for b in plan.bank_angle)):.1f} deg, "
-        f"solve time {1e3 * plan.solve_time:.1f} ms ({plan.linear_solves} linear solves, N = {n - 1})",
-        f"{'s [m]':>9} {'x [m]':>9} {'y [m]':>9} {'heading [deg]':>14} {'bank [deg]':>11}",
+        f"plan: {plan.status.name} ({plan.message}), source: {SOURCE_TEXT.get(plan.source, plan.source)}, planned in "
+        f"{1e3 * plan.solve_time:.1f} ms ({plan.linear_solves} linear solves, at most {plan.linear_solve_bound})",
+        f"  turn                 {turn_text(plan)}",
+        f"  max bank             {abs(banks[worst]):.1f} deg, {wing} (limit {math.degrees(cfg.max_bank):.0f} deg)",
+        f"  time to threshold    {plan.downrange / airspeed:.0f} s ({plan.downrange:.0f} m of path at "
+        f"{airspeed:g} m/s)",
+        f"  path margin          {plan.path_margin:+.0f} m (downrange {plan.downrange:.0f} m - shortest flyable "
+        f"path D {plan.shortest:.0f} m)",
+        f"  {'s [m]':>7}  {'east [m]':>8}  {'north [m]':>9}  {'heading [deg]':>13}  {'bank [deg]':>10}",
     ]
     for i in sorted({round(k * (n - 1) / 8) for k in range(9)}):
-        lines.append(f"{plan.arc_length[i]:9.0f} {plan.x[i]:9.0f} {plan.y[i]:9.0f} "
-                     f"{math.degrees(plan.heading[i]):14.1f} {math.degrees(plan.bank_angle[i]):11.2f}")
+        lines.append(f"  {plan.arc_length[i]:7.0f}  {plan.x[i]:8.0f}  {plan.y[i]:9.0f}  "
+                     f"{format(compass(plan.heading[i]), '03.0f'):>13}  {degrees_text(plan.bank_angle[i]):>10}")
+    lines.append("  (heading: true, clockwise from north; bank: REP-103, negative = left wing down)")
     if commands:
         c = commands[-1]
-        lines.append(f"bank_command: {len(commands)} in 1 s, last: bank {math.degrees(c.bank_angle):.2f} deg, "
-                     f"rate {math.degrees(c.bank_rate):.3f} deg/s, remaining {c.remaining_downrange:.0f} m, "
-                     f"status {c.status}")
+        lines.append(f"bank_command: {len(commands)} in 1 s, last: bank {degrees_text(c.bank_angle)} deg, "
+                     f"roll rate {degrees_text(c.bank_rate, '.2f')} deg/s, remaining {c.remaining_downrange:.0f} m, "
+                     f"status {Status(c.status).name}")
     return "\n".join(lines)
 
 
@@ -131,15 +186,17 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     args.out.mkdir(parents=True, exist_ok=True)
     isolate_dds(TOOL_DOMAINS, keep_domain=True)  # a domain of our own unless the caller chose one
-    proc = start_node(args.out)
+    values = node_values()
+    cfg = settings_from(values).guidance
+    proc = start_node(args.out, values)
     try:
         plan, commands = fly(proc, args.timeout)
     finally:
         stop_node(proc)
-    print(f"scenario: engine out at ({SCENARIO['x']:.0f}, {SCENARIO['y']:.0f}) m, {SCENARIO['altitude']:.0f} m, "
-          f"heading {math.degrees(SCENARIO['heading']):.0f} deg (downwind), {SCENARIO['airspeed']:.0f} m/s; "
-          f"runway threshold at the origin, landing east")
-    print(report(plan, commands))
+    print(f"scenario: engine out {SCENARIO['y']:.0f} m north of the threshold, {SCENARIO['altitude']:.0f} m above it, "
+          f"heading {compass(SCENARIO['heading']):03.0f} (downwind), {SCENARIO['airspeed']:.0f} m/s, glide ratio "
+          f"{OVERRIDES['glide_ratio']:g}; runway heading {compass(OVERRIDES['runway_course']):03.0f} (landing east)")
+    print(report(plan, commands, cfg, speed(scenario_sample(0.0), cfg)))
     plot(plan, args.out / "approach.png")
     print(f"plot: {args.out / 'approach.png'}   node log: {args.out / 'node.log'}")
     return 0

@@ -101,7 +101,7 @@ def spawn_node(params_file: str | None, namespace: str = "", sim_time: bool = Tr
     argv = [exe, "--ros-args", *(["-p", "use_sim_time:=true"] if sim_time else []), *node_remaps(namespace)]
     if params_file:
         argv += ["--params-file", str(params_file)]
-    log = open(log_path, "wb") if log_path else tempfile.TemporaryFile()  # noqa: SIM115 -- closed by stop_node
+    log = open(log_path, "w+b") if log_path else tempfile.TemporaryFile()  # noqa: SIM115 -- closed by stop_node
     proc = subprocess.Popen(argv, stdin=subprocess.DEVNULL, stdout=log, stderr=subprocess.STDOUT,
                             env=dict(os.environ), start_new_session=True)
     proc.log = log  # type: ignore[attr-defined]

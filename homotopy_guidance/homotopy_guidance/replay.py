@@ -4,8 +4,8 @@
 [--json] [--report FILE.png] [--params FILE.yaml] [--topic NAME] [--storage mcap|sqlite3] [--quiet]``
 
 Both modes drive :class:`homotopy_guidance.planner.Guidance` with one and the same sequence of
-calls (:class:`Schedule`), so for the same input bag and parameters they make the same plans
-(the tests check count, statuses, stamps and arrays within 1e-9):
+calls (:class:`homotopy_guidance.lockstep.Schedule`), so for the same input bag and parameters they
+make the same plans (the tests check count, statuses, stamps and arrays within 1e-9):
 
 * The clock takes the bag times ``t_k`` of the messages, in order (``/clock`` in live mode).
 * When the clock has moved to ``t_k`` the planner looks at the latest sample: ``due(t_k)`` ->
@@ -18,34 +18,21 @@ calls (:class:`Schedule`), so for the same input bag and parameters they make th
 Offline (``--offline``) these calls are made directly, no DDS. Live, the replay publishes
 ``/clock`` and the recorded messages (their CDR bytes, unchanged) to ``homotopy_guidance_node``
 (spawned with ``use_sim_time:=true`` in a DDS domain of its own, or a running one with
-``--no-spawn``). The node plans on a worker thread that is woken by every accepted sample and by
-an idle timeout (0.5 s real time) and plans only the latest due sample. A mirror ``Guidance`` in
-the replay runs the schedule one step ahead, and the replay paces the node so that its worker can
-only see the (clock, latest sample) pairs the mirror saw. Before the first sample a pre-roll
-starts the node's clock on the command grid (up to 0.5 s of bag time earlier) and waits for its
-first ``bank_command``; then, for each sample ``k``:
-
-1. If the mirror says the latest sample becomes due by time alone at ``t_k``, first give the node
-   ``SETTLE`` real seconds to take the samples still in flight (the node's sensor-data
-   subscription gives no acknowledgement; this is the one timing assumption).
-2. Publish ``/clock`` = ``t_k`` (re-sent: the node's clock subscription is best effort) until a
-   ``bank_command`` stamped ``t_k`` shows the node's clock is there, whenever a command tick falls
-   in the step (the timer fires on the jump).
-3. If the mirror plans from the sample before at ``t_k``, wait for the node's ``approach_path`` of
-   it (its worker finds it on the idle wake-up: this is what makes a time-triggered replan cost
-   up to 0.5 s of real time).
-4. Publish sample ``k``; if the mirror plans from it, wait for that ``approach_path``. A sample
-   the mirror does not plan from needs no wait: ``due`` only becomes true with more time, and the
-   next clock step is covered by 1-3.
-
-So no plan is skipped or made from another sample because a solve was slow; a divergence is not
-hidden either: the replay stops with exit code 1 when the node does not publish a plan the
-mirror made, and at the end it checks that the node's plans are the mirror's (count, statuses,
-stamps, arrays within 1e-9). Limitation: a gap in the input longer than ``input_timeout`` (staleness decided on
-the node's receive time) is not covered by the lock-step. ``--rate R`` caps the pace at R x
-real time (0: as fast as the lock-step allows). Every ``approach_path``, ``bank_command`` and
-``/diagnostics`` message the node publishes is recorded into OUTPUT_BAG (bag time = sim time);
-offline, the same three topics are written with the node's own conversions.
+``--no-spawn``) in lock-step with a mirror ``Guidance`` (:mod:`homotopy_guidance.lockstep`, the
+protocol the sim uses too): before the first sample a pre-roll starts the node's clock on the
+command grid (up to 0.5 s of bag time earlier) and waits for its first ``bank_command``; then each
+sample is one step (``/clock``, the plan that became due by time, the sample, the plan it caused),
+giving the node ``SETTLE`` real seconds before a time-triggered replan to take the samples in
+flight (the one timing assumption). The node's command timer wakes its planning worker when a plan
+is due, so a time-triggered replan costs the solve, not the worker's 0.5 s idle wake-up. The replay
+stops with exit code 1 when the node does not publish a plan the mirror made, and at the end it
+checks that the node's plans are the mirror's (count, statuses, stamps, arrays within 1e-9).
+``--rate R`` caps the pace at R x real time (default 0: as fast as the lock-step allows; 1: real
+time). Every ``approach_path``, ``bank_command`` and ``/diagnostics`` message the node publishes is
+recorded into OUTPUT_BAG (bag time = sim time); offline, the same three topics are written with the
+node's own conversions. OUTPUT_BAG is a bag directory in rosbag2's layout, as ``ros2 bag record -o
+OUTPUT_BAG`` makes it: ``--out /tmp/run1`` writes ``/tmp/run1/run1_0.mcap`` (``run1_0.db3`` with
+``--storage sqlite3``) and ``/tmp/run1/metadata.yaml``; it must not exist yet.
 
 Errors: missing/unknown/truncated bags, undecodable messages, bad parameters (a value of another
 type than the node declares, or out of the node's range) and output paths that cannot be written
@@ -68,7 +55,7 @@ import shutil
 import statistics
 import sys
 import time
-from collections.abc import Callable, Iterable
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -80,6 +67,7 @@ from homotopy_guidance.bags import BagError, OutputBag, StateSource, output_bag_
 from homotopy_guidance.config import Settings, settings_from
 from homotopy_guidance.flight_figure import flight_figure
 from homotopy_guidance.guidance import Guidance, build_guidance
+from homotopy_guidance.lockstep import NS, Link, LiveError, LockStep, Schedule
 from homotopy_guidance.outputs import OutputError, check_output_path, check_report_path
 from homotopy_guidance.params import ParamError, check_names_and_values, load_params_file, write_params_file
 from homotopy_guidance.planner import Command, Plan, StateSample
@@ -87,25 +75,16 @@ from homotopy_guidance.processes import (
     NODE_EXECUTABLE,
     TOOL_DOMAINS,
     SpawnError,
-    absolute,
     isolate_dds,
     spawn_node,
     stop_node,
     unique_namespace,
 )
-from homotopy_guidance.qos import qos_profile_latched, qos_profile_reliable
 
 PROG = "homotopy_guidance_replay"
-NS = conversions.NANOSECONDS
-SETTLE = 0.03
-"""Live: real seconds given to the node to take the samples in flight before a time-triggered replan."""
-PREROLL_STEP_WAIT = 0.5
-"""Live: real seconds without a command before the pre-roll clock moves to the next grid point."""
-RECORD_DEPTH = 1000
-"""Live: history depth of the recorder's subscriptions (nothing dropped between two spins)."""
 
 
-# ------------------------------------------------------------------------------ the schedule
+# ------------------------------------------------------------------------------ the record
 @dataclass
 class Record:
     """What a replay produced (both modes)."""
@@ -119,44 +98,6 @@ class Record:
     commands: list[tuple[float, float, int]] = field(default_factory=list)
     """(time s, bank_angle rad, status) of every bank command."""
     states: list[StateSample] = field(default_factory=list)
-
-
-class Schedule:
-    """The call sequence both modes share (module docstring); ``on_plan`` sees each attempt."""
-
-    def __init__(self, guidance: Guidance, command_rate: float, on_plan: Callable[[Plan, float], None]) -> None:
-        self.guidance = guidance
-        self.period_ns = round(NS / command_rate)
-        self.on_plan = on_plan
-        self.next_tick_ns: int | None = None
-
-    def clock(self, t_ns: int) -> Plan | None:
-        """The clock moved to ``t_ns``: plan from the latest sample if it became due."""
-        return self._plan_if_due(t_ns * 1e-9)
-
-    def sample(self, t_ns: int, sample: StateSample | str) -> tuple[str, Plan | None]:
-        """Sample received at ``t_ns``: (rejection reason or '', the plan it caused or None)."""
-        now = t_ns * 1e-9
-        reason = self.guidance.reject(sample) if isinstance(sample, str) else self.guidance.accept(sample, now)
-        return reason, (None if reason else self._plan_if_due(now))
-
-    def ticks(self, until_ns: int) -> list[int]:
-        """Command times (ns) on the bag-time grid up to ``until_ns``."""
-        if self.next_tick_ns is None:
-            self.next_tick_ns = -(-until_ns // self.period_ns) * self.period_ns
-        due = []
-        while self.next_tick_ns <= until_ns:
-            due.append(self.next_tick_ns)
-            self.next_tick_ns += self.period_ns
-        return due
-
-    def _plan_if_due(self, now: float) -> Plan | None:
-        s = self.guidance.due(now)
-        if s is None:
-            return None
-        p = self.guidance.plan(s, now)
-        self.on_plan(p, now)
-        return p
 
 
 # ------------------------------------------------------------------------------ offline
@@ -246,6 +187,10 @@ def print_summary(s: dict[str, Any]) -> None:
         print(f"  first {name:<13s} at {first['stamp']:.1f} s: {first['message']}")
     print(f"  solve time      median {ms(s['solve_time_median_s'])}, max {ms(s['solve_time_max_s'])}")
     print(f"  bank commands   {s['commands']}, max |bank| {s['max_abs_bank_deg']:.2f} deg")
+    if "output" in s:
+        counts = ", ".join(f"{topic} {n}" for topic, n in s["output"]["counts"].items())
+        print(f"  output bag      {s['output']['path']} ({Path(s['output']['storage_file']).name}, metadata.yaml): "
+              f"{counts}")
 
 
 class Progress:
@@ -280,8 +225,12 @@ def parse_args(args: list[str] | None) -> argparse.Namespace:
     """The command line of ``homotopy_guidance_replay``."""
     p = argparse.ArgumentParser(prog="homotopy_guidance_replay", description=__doc__.split("\n\n")[0])
     p.add_argument("input", help="rosbag2 directory or .mcap/.db3 file with AircraftState or Odometry")
-    p.add_argument("--out", help="output bag (mcap) of approach_path, bank_command, /diagnostics")
-    p.add_argument("--rate", type=float, default=1.0, help="live pace, x real time (0: as fast as possible)")
+    p.add_argument("--out", metavar="OUTPUT_BAG",
+                   help="output bag of approach_path, bank_command, /diagnostics: a rosbag2 directory, as ros2 bag "
+                   "record -o (--out /tmp/run1 writes /tmp/run1/run1_0.mcap and /tmp/run1/metadata.yaml; must not "
+                   "exist)")
+    p.add_argument("--rate", type=float, default=0.0, help="live pace, x real time (default 0: as fast as the "
+                   "lock-step allows; 1: real time)")
     p.add_argument("--offline", action="store_true", help="no DDS: drive the planning code directly")
     p.add_argument("--no-spawn", action="store_true", help="live: use a running homotopy_guidance_node")
     p.add_argument("--json", action="store_true", help="print the summary as JSON")
@@ -367,7 +316,7 @@ def report_and_print(rec: Record, settings: Settings, ns: argparse.Namespace, so
     summary = summarize(rec, "offline" if ns.offline else "live", str(ns.input), source.topic.name)
     summary["storage"] = source.info.storage
     if out is not None:
-        summary["output"] = {"path": str(out.path), "counts": dict(out.counts)}
+        summary["output"] = {"path": str(out.path), "storage_file": str(out.storage_file), "counts": dict(out.counts)}
     error = ""
     if ns.report:
         try:
@@ -384,197 +333,6 @@ def report_and_print(rec: Record, settings: Settings, ns: argparse.Namespace, so
         print(f"{PROG}: error: {error}", file=sys.stderr)
         return 2
     return 0
-
-
-class LiveError(Exception):
-    """The live node did not answer as the lock-step needs (exit code 1)."""
-
-
-def plans_equal(a: Iterable[Any], b: Iterable[Any], tol: float = 1e-9) -> str:
-    """'' if two sequences of approach_path messages carry the same plans, else the first difference."""
-    a, b = list(a), list(b)
-    if len(a) != len(b):
-        return f"{len(a)} vs {len(b)} plans"
-    for i, (x, y) in enumerate(zip(a, b, strict=True)):
-        if (x.status, x.turn_direction, x.header.stamp.sec, x.header.stamp.nanosec) != \
-                (y.status, y.turn_direction, y.header.stamp.sec, y.header.stamp.nanosec):
-            return f"plan {i}: status/turn/stamp differ"
-        for name in conversions.PATH_ARRAYS:
-            u, v = np.asarray(getattr(x, name), float), np.asarray(getattr(y, name), float)
-            if u.shape != v.shape or (u.size and float(np.max(np.abs(u - v))) > tol):
-                return f"plan {i}: {name} differs"
-    return ""
-
-
-# ------------------------------------------------------------------------------ live
-class LiveLink:
-    """The replay's rclpy node: publishes /clock and states, records the node's outputs."""
-
-    def __init__(self, context: Any, state_type: str, out: OutputBag | None, rec: Record,  # noqa: ANN401
-                 namespace: str = "") -> None:
-        from diagnostic_msgs.msg import DiagnosticArray
-        from homotopy_guidance_msgs.msg import AircraftState, ApproachPath, BankCommand
-        from nav_msgs.msg import Odometry
-        from rclpy.executors import SingleThreadedExecutor
-        from rclpy.node import Node
-        from rosgraph_msgs.msg import Clock
-
-        self.node = Node("homotopy_guidance_replay", namespace=namespace or "/", context=context)
-        self.executor = SingleThreadedExecutor(context=context)
-        self.executor.add_node(self.node)
-        self.out, self.rec, self.clock_ns = out, rec, 0
-        self.last_command_ns = -1
-        self.path_stamps: list[int] = []
-        reliable, latched = qos_profile_reliable(RECORD_DEPTH), qos_profile_latched(RECORD_DEPTH)
-        self.clock_pub = self.node.create_publisher(Clock, absolute(namespace, "/clock"), 10)
-        is_state = state_type.endswith("AircraftState")
-        self.state_pub = self.node.create_publisher(AircraftState if is_state else Odometry,
-                                                    "aircraft_state" if is_state else "odom", reliable)
-        self._types = {"approach_path": ApproachPath, "bank_command": BankCommand}
-        self.node.create_subscription(ApproachPath, "approach_path", lambda m: self._on("approach_path", m), latched,
-                                      raw=True)
-        self.node.create_subscription(BankCommand, "bank_command", lambda m: self._on("bank_command", m), reliable,
-                                      raw=True)
-        self.node.create_subscription(DiagnosticArray, absolute(namespace, "/diagnostics"),
-                                      lambda m: self._on("/diagnostics", m), reliable, raw=True)
-
-    def _on(self, topic: str, raw: bytes) -> None:
-        from rclpy.serialization import deserialize_message
-
-        if self.out is not None:
-            self.out.write_raw(topic, self.clock_ns, raw)
-        if topic == "/diagnostics":
-            return
-        msg = deserialize_message(raw, self._types[topic])
-        stamp = conversions.stamp_to_ns(msg.header.stamp)
-        if topic == "bank_command":
-            self.last_command_ns = max(self.last_command_ns, stamp)
-            self.rec.commands.append((stamp * 1e-9, msg.bank_angle, msg.status))
-        else:
-            self.path_stamps.append(stamp)
-            self.rec.paths.append(msg)
-            self.rec.plans.append(conversions.plan_of_message(msg))
-
-    def publish_clock(self, t_ns: int) -> None:
-        """/clock = t_ns (and the bag time of what is recorded from now on)."""
-        self.clock_ns = t_ns
-        self.clock_pub.publish(conversions.clock(t_ns))
-
-    def spin_until(self, predicate: Callable[[], bool], timeout: float, proc: Any = None) -> bool:
-        """Spin until ``predicate()``; False on timeout; LiveError if the spawned node died."""
-        end = time.monotonic() + timeout
-        while not predicate():
-            if proc is not None and proc.poll() is not None:
-                raise LiveError(f"homotopy_guidance_node exited with code {proc.returncode}")
-            if time.monotonic() > end:
-                return False
-            self.executor.spin_once(timeout_sec=0.002)
-        return True
-
-    def close(self) -> None:
-        """Destroy the replay's node."""
-        self.executor.shutdown()
-        self.node.destroy_node()
-
-
-def _stamp_ns(p: Plan) -> int:
-    return conversions.stamp_to_ns(conversions.to_stamp(max(p.stamp, 0.0)))
-
-
-class LockStep:
-    """The live protocol of the module docstring, step by step, against a mirror Guidance."""
-
-    def __init__(self, link: LiveLink, settings: Settings, proc: Any, timeout: float,  # noqa: ANN401
-                 note: Callable[[str], None] | None = None) -> None:
-        self.link, self.proc, self.timeout = link, proc, timeout
-        self.expected: list[Any] = []
-        """The mirror's approach_path messages: what the node must publish."""
-        guidance = build_guidance(settings, note)
-
-        def expect(p: Plan, now: float) -> None:
-            self.expected.append(conversions.approach_path(p, guidance.plan_in_force))
-
-        self.mirror = Schedule(guidance, settings.command_rate, expect)
-        self.rate = settings.command_rate
-        self.prev_ns: int | None = None
-
-    def verify(self) -> None:
-        """LiveError unless the node published exactly the mirror's plans (same count, arrays within 1e-9)."""
-        diff = plans_equal(self.link.rec.paths, self.expected)
-        if diff:
-            raise LiveError(f"the node's plans differ from the replay's mirror: {diff}")
-
-    def wait_ready(self) -> None:
-        """Node up: it subscribes to the states and answers the first /clock with a command."""
-        link = self.link
-        if not link.spin_until(lambda: link.state_pub.get_subscription_count() > 0, self.timeout, self.proc):
-            raise LiveError(f"no homotopy_guidance node subscribed to {link.state_pub.topic_name} "
-                            f"within {self.timeout:g} s")
-
-    def preroll(self, t0_ns: int) -> None:
-        """Start the node's clock (and command timer) on the command grid before the first sample.
-
-        The node starts its command timer on activation, one period after its clock: a node
-        that saw the first pre-roll /clock before it was active ticks first one grid point
-        later. So while no command comes, the clock steps along the grid every
-        PREROLL_STEP_WAIT, staying before the first sample.
-        """
-        period = round(NS / self.rate)
-        t_pre = max((t0_ns - NS // 2) // period * period, period)
-        if t_pre >= t0_ns:
-            return
-        link, end = self.link, time.monotonic() + self.timeout
-        step_at = time.monotonic() + PREROLL_STEP_WAIT
-        while not link.spin_until(lambda: link.last_command_ns >= 0, 0.05, self.proc):
-            now = time.monotonic()
-            if now > end:
-                raise LiveError(f"the node published no bank_command after /clock {t_pre * 1e-9:.3f} s within "
-                                f"{self.timeout:g} s (not active? use_sim_time not set?)")
-            if now > step_at and t_pre + period < t0_ns:
-                t_pre, step_at = t_pre + period, now + PREROLL_STEP_WAIT
-            link.publish_clock(t_pre)
-        self.prev_ns = t_pre
-
-    def step(self, t_ns: int, raw: bytes, sample: StateSample | str) -> str:
-        """One sample through the protocol; returns the mirror's rejection reason ('' if accepted)."""
-        if self.mirror.guidance.due(t_ns * 1e-9) is not None:
-            # The latest sample becomes due by time alone at this clock step: the node must have
-            # taken it (and every one before) before its clock moves, or it would plan an older one.
-            self.link.spin_until(lambda: False, SETTLE)
-        self._advance_clock(t_ns)
-        expected = self.mirror.clock(t_ns)
-        if expected is not None:
-            self._wait_plan(expected, "became due when the clock moved")
-        self.link.state_pub.publish(raw)
-        reason, expected = self.mirror.sample(t_ns, sample)
-        if expected is not None:
-            self._wait_plan(expected, "of a new sample")
-        self.prev_ns = t_ns
-        return reason
-
-    def _advance_clock(self, t_ns: int) -> None:
-        """Publish /clock until the node's command timer shows it is at t_ns (if a tick falls in the step)."""
-        link = self.link
-        first = self.prev_ns is None
-        tick = first or math.floor(t_ns * 1e-9 * self.rate) > math.floor(self.prev_ns * 1e-9 * self.rate)
-        deadline = time.monotonic() + (self.timeout if first else 0.25)
-        while True:
-            link.publish_clock(t_ns)
-            if link.spin_until(lambda: link.last_command_ns >= t_ns, 0.05 if tick else 0.002, self.proc):
-                return
-            if not tick or time.monotonic() > deadline:
-                if first:
-                    raise LiveError(f"the node published no bank_command after /clock {t_ns * 1e-9:.3f} s "
-                                    f"within {self.timeout:g} s (not active? use_sim_time not set?)")
-                return
-
-    def _wait_plan(self, expected: Plan, why: str) -> None:
-        want = _stamp_ns(expected)
-        link = self.link
-        if not link.spin_until(lambda: want in link.path_stamps, self.timeout, self.proc):
-            raise LiveError(f"no approach_path for the sample stamped {expected.stamp:.3f} s ({why}) within "
-                            f"{self.timeout:g} s; the node's planning differs from the replay's mirror")
-        link.path_stamps.remove(want)
 
 
 def run_live(source: StateSource, settings: Settings, values: dict[str, Any], ns: argparse.Namespace,
@@ -594,7 +352,7 @@ def run_live(source: StateSource, settings: Settings, values: dict[str, Any], ns
     context = rclpy.Context()
     rclpy.init(context=context)
     rec = rec if rec is not None else Record()
-    link = LiveLink(context, source.topic.msgtype, out, rec, namespace)
+    link = Link(context, source.topic.msgtype, namespace, None if out is None else out.write_raw)
     try:
         lock = LockStep(link, settings, proc, ns.timeout, getattr(progress, "note", None))
         _drive(lock, source, rec, ns.rate, progress)
@@ -605,11 +363,19 @@ def run_live(source: StateSource, settings: Settings, values: dict[str, Any], ns
         proc = None
         raise LiveError(f"{err}{chr(10) + 'node output:' + chr(10) + log[-3000:] if log else ''}") from err
     finally:
+        _collect(link, rec)
         link.close()
         rclpy.shutdown(context=context)
         if proc is not None:
             stop_node(proc)
     return rec
+
+
+def _collect(link: Link, rec: Record) -> None:
+    """The node's plans and commands as the link received them, into the record."""
+    rec.paths.extend(link.paths)
+    rec.plans.extend(conversions.plan_of_message(m) for m in link.paths)
+    rec.commands.extend((conversions.to_seconds(m.header.stamp), m.bank_angle, m.status) for m in link.commands)
 
 
 def _drive(lock: LockStep, source: Any, rec: Record, rate: float,  # noqa: ANN401

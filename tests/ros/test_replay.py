@@ -7,26 +7,32 @@ use_sim_time:=true; the plans of the live node must be those of the offline repl
 same statuses, turns and stamps, the same arrays within 1e-9.
 """
 
+import contextlib
 import json
 import math
 import shutil
+import sqlite3
 import subprocess
 from pathlib import Path
 
 import numpy as np
 import pytest
+import yaml
 
-from homotopy_guidance import bags, replay
+from homotopy_guidance import bags, lockstep, replay
 from homotopy_guidance.config import settings_from
 from homotopy_guidance.conversions import PATH_ARRAYS
 from homotopy_guidance.params import load_params_file, write_params_file
 from homotopy_guidance.planner import state_reason
 from homotopy_guidance.processes import node_remaps, stop_process_group, unique_namespace
+from homotopy_guidance.scenario import load_scenario, scenario_names
 
 REPO = Path(__file__).resolve().parents[2]
 FIXTURES = REPO / "tests" / "fixtures" / "bags"
 SCENARIOS = REPO / "homotopy_guidance" / "homotopy_guidance" / "scenarios"
-NAMES = sorted(p.stem for p in SCENARIOS.glob("*.yaml"))
+NAMES = [name for name in scenario_names() if not load_scenario(name).windy]
+"""The scenarios with recorded flights: the still-air ones (the wind scenarios show the still-air planner's
+gap, and a flight the node plans no differently in a wind is not worth a bag)."""
 TOPICS = ("approach_path", "bank_command", "/diagnostics")
 
 
@@ -100,16 +106,23 @@ def test_summary_says_why_plans_failed(capsys):
     rc, stdout, stderr = offline(capsys, FIXTURES / "downwind_right", "--quiet")
     assert rc == 0
     assert stderr.startswith("homotopy_guidance_replay: no --params: default parameters"), stderr
-    first = [line for line in stdout.splitlines() if line.startswith("  first INFEASIBLE")]
-    assert len(first) == 1 and "deg bank > limit 30.0" in first[0], stdout
+    lines = stdout.splitlines()
+    statuses = [w.split()[0] for w in lines[2].split("(", 1)[1].rstrip(")").split(", ")]
+    failed = [name for name in statuses if name != "OK"]
+    assert lines[2].startswith("  plans") and failed, stdout
+    for name in failed:  # one line each, with the planner's reason
+        first = [line for line in lines if line.startswith(f"  first {name} at ")]
+        assert len(first) == 1 and first[0].split(": ", 1)[1], stdout
+    refused = [line for line in lines if line.startswith("  first NOT_CONVERGED")]
+    assert len(refused) == 1 and "no verified path within the limits" in refused[0], stdout
 
 
 @pytest.fixture(scope="module")
 def live_runs(ros_env, tmp_path_factory):
     """Every fixture replayed live at once (child processes, each with its own node and DDS domain).
 
-    The lock-step mostly waits for the node (its idle wake-up before a time-triggered replan), so
-    running the four side by side costs little more than the slowest one.
+    The lock-step mostly waits for DDS round trips and the node's solves, so running the four side
+    by side costs little more than the slowest one.
     """
     exe = shutil.which("homotopy_guidance_replay", path=ros_env.get("PATH"))
     assert exe, "homotopy_guidance_replay not on PATH (make setup; source ros2_ws/activate)"
@@ -141,12 +154,58 @@ def test_live_plans_are_the_offline_plans(name, live_runs, tmp_path, capsys):
     assert summary["mode"] == "live"
     live, off = approach_paths(live_out), approach_paths(off_out)
     assert len(live) == len(off) == summary["plans"]
-    assert replay.plans_equal(live, off, tol=1e-9) == ""
+    assert lockstep.plans_equal(live, off, tol=1e-9) == ""
     for a, b in zip(live, off, strict=True):
         for field in PATH_ARRAYS:
             np.testing.assert_allclose(getattr(a, field), getattr(b, field), rtol=0, atol=1e-9)
     counts = {t: len(bags.read_topic(live_out, t)) for t in TOPICS}
     assert counts["bank_command"] > 0 and counts["/diagnostics"] >= len(live)
+
+
+# ------------------------------------------------------------------------------ output bag layout
+@pytest.mark.parametrize(("storage", "suffix"), [("mcap", ".mcap"), ("sqlite3", ".db3")])
+def test_output_bag_has_the_rosbag2_layout(tmp_path, capsys, storage, suffix):
+    """--out NAME is a bag directory as ``ros2 bag record -o NAME`` makes it: NAME/NAME_0.<ext> and
+    NAME/metadata.yaml, and both metadata copies (the YAML, the one inside the storage) name that file
+    (rosbags' own writer would write NAME/NAME.<ext>)."""
+    out, name = tmp_path / "run1", f"run1_0{suffix}"
+    rc, stdout, _ = offline(capsys, FIXTURES / "tight", "--params", params("tight"), "--storage", storage, "--json",
+                            "--out", str(out))
+    assert rc == 0
+    assert sorted(p.name for p in out.iterdir()) == ["metadata.yaml", name]
+    meta = yaml.safe_load((out / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    assert meta["storage_identifier"] == storage
+    assert meta["relative_file_paths"] == [name] and [f["path"] for f in meta["files"]] == [name]
+    if storage == "mcap":
+        data = (out / name).read_bytes()
+        assert b"relative_file_paths" in data and name.encode() in data and b"run1.mcap" not in data
+    else:
+        with contextlib.closing(sqlite3.connect(out / name)) as db:
+            (inner,) = db.execute("SELECT metadata FROM metadata").fetchone()
+        assert f"- {name}" in inner and "run1.db3" not in inner
+    s = json.loads(stdout)
+    assert s["output"]["path"] == str(out) and s["output"]["storage_file"] == str(out / name)
+    counts = {t: len(bags.read_topic(out, t)) for t in TOPICS}
+    assert counts == s["output"]["counts"] and counts["approach_path"] == s["plans"] > 0
+
+
+def test_out_named_like_a_file_is_a_bag_directory_of_that_name(tmp_path, capsys):
+    """``--out /tmp/out.mcap`` (what a user may type) is still the bag directory, as with ``ros2 bag record
+    -o out.mcap``: out.mcap/out.mcap_0.mcap (it was out.mcap/out.mcap.mcap); the summary says where."""
+    out = tmp_path / "out.mcap"
+    rc, stdout, _ = offline(capsys, FIXTURES / "tight", "--params", params("tight"), "--quiet", "--out", str(out))
+    assert rc == 0
+    assert sorted(p.name for p in out.iterdir()) == ["metadata.yaml", "out.mcap_0.mcap"]
+    (line,) = [line for line in stdout.splitlines() if line.startswith("  output bag")]
+    assert line.startswith(f"  output bag      {out} (out.mcap_0.mcap, metadata.yaml): approach_path "), line
+
+
+def test_replay_help_documents_the_output_layout(capsys):
+    with pytest.raises(SystemExit) as done:
+        replay.parse_args(["--help"])
+    text = " ".join(capsys.readouterr().out.split())
+    assert done.value.code == 0
+    assert "ros2 bag record -o" in text and "/tmp/run1/run1_0.mcap" in text and "metadata.yaml" in text
 
 
 # ------------------------------------------------------------------------------ other inputs
@@ -161,7 +220,7 @@ def test_sqlite3_bag_is_detected_and_gives_the_same_plans(tmp_path, capsys):
         rc, stdout, _ = offline(capsys, bag, "--params", params("tight"), "--json", "--out", str(target))
         assert rc == 0
         assert json.loads(stdout)["storage"] == ("sqlite3" if bag == db else "mcap")
-    assert replay.plans_equal(approach_paths(tmp_path / "a"), approach_paths(tmp_path / "b")) == ""
+    assert lockstep.plans_equal(approach_paths(tmp_path / "a"), approach_paths(tmp_path / "b")) == ""
 
 
 def test_bare_storage_file_is_read(tmp_path, capsys):
@@ -264,7 +323,8 @@ def test_undecodable_message_keeps_what_was_written(tmp_path, capsys):
                        "--params", params("downwind_left"), "--out", str(out))
     assert "approach_path" in err
     counts = {t: len(bags.read_topic(out, t)) for t in TOPICS}
-    assert counts["approach_path"] >= 2 and counts["bank_command"] >= 700 and counts["/diagnostics"] >= 2
+    # a bank_command per state before the garbage (states and commands at 20 Hz)
+    assert counts["approach_path"] >= 2 and counts["bank_command"] >= 380 and counts["/diagnostics"] >= 2
     last = bags.read_topic(out, "bank_command")[-1][0]
     assert last <= msgs[400][0]
 
@@ -300,7 +360,7 @@ def test_running_node_and_odometry_input(tmp_path, capsys, spawn_ros, ros_env):
     rc, _, _ = offline(capsys, odom, "--params", params("tight"), "--out", str(off_out))
     assert rc == 0
     live, off = approach_paths(live_out), approach_paths(off_out)
-    assert len(live) == len(off) >= 2 and replay.plans_equal(live, off, tol=1e-9) == ""
+    assert len(live) == len(off) >= 2 and lockstep.plans_equal(live, off, tol=1e-9) == ""
 
 
 def test_a_node_activated_after_the_first_clock_is_still_replayed(tmp_path, spawn_ros, ros_env, ros_node):
@@ -356,3 +416,30 @@ def test_a_node_that_plans_differently_is_reported(tmp_path, spawn_ros, ros_env)
     assert proc.returncode == 1, proc.stdout + proc.stderr
     assert "live replay failed" in proc.stderr and "mirror" in proc.stderr
     assert len(bags.read_topic(out, "approach_path")) >= 1
+
+
+# ------------------------------------------------------------------------------ JSBSim flights
+JSBSIM_FLIGHTS = sorted(FIXTURES.glob("jsbsim_*/*.json"))
+"""Flights recorded by make_fixtures.py --model jsbsim:NAME: bag, params as flown, the flight's result."""
+
+
+@pytest.mark.parametrize("result", JSBSIM_FLIGHTS, ids=lambda p: f"{p.parent.name}/{p.stem}")
+def test_jsbsim_flight_replays_offline_with_the_params_it_was_flown_with(result, tmp_path, capsys):
+    """One state per command tick, glide mode at the model's glide ratio. (That the offline replay makes
+    the flight's plans again is tests/jsbsim/test_jsbsim_sim.py's, on a fresh flight: these bags were
+    recorded with the planner of their day.)"""
+    flight = json.loads(result.read_text())
+    assert flight["model"].startswith("jsbsim:") and flight["guidance_set_by_sim"]["downrange.mode"] == "glide"
+    assert flight["engine_running"] is False and flight["max_thrust_n"] <= 0.0
+    params = load_params_file(result.with_suffix(".yaml"))
+    assert params["downrange.mode"] == "glide" and params["glide_ratio"] == flight["guidance_set_by_sim"]["glide_ratio"]
+    rc, stdout, _ = offline(capsys, result.with_suffix(""), "--params", str(result.with_suffix(".yaml")), "--json",
+                            "--quiet", "--report", str(tmp_path / "r.png"))
+    assert rc == 0
+    s = json.loads(stdout)
+    assert abs(s["messages"] - flight["bank_commands"]) <= 1 and s["rejected"] <= 1
+    assert s["plans"] >= 1 and sum(s["statuses"].values()) == s["plans"]
+
+
+def test_every_scenario_has_a_jsbsim_flight():
+    assert {p.stem for p in JSBSIM_FLIGHTS if p.parent.name == "jsbsim_c172p"} == set(NAMES)

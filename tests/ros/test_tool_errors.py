@@ -41,8 +41,8 @@ def params_file(path: Path, **values) -> Path:
 
 REPLAY_WORK = "replay: compiling/loading the solver"
 """The replay's first line once its work starts."""
-SIM_WORK = "sim: waiting for the guidance node's first plan"
-"""The sim's first line once its node runs."""
+SIM_WORK = "sim: compiling/loading the solver"
+"""The sim's first line once its node runs (its mirror of the node's guidance loads the solver)."""
 
 
 def replay_offline(capsys, *args: str) -> tuple[int, str, str]:
@@ -175,7 +175,7 @@ def test_replay_summary_is_printed_when_the_figure_fails_late(tmp_path, ros_env)
 def test_sim_result_is_printed_when_the_report_and_record_fail_late(tmp_path, ros_env):
     blocked = tmp_path / "outputs"
     png, bag = blocked / "r.png", blocked / "bag"
-    cmd = [*resolve_command("homotopy_guidance_sim", ros_env), "--scenario", "tight", "--speed", "8", "--json",
+    cmd = [*resolve_command("homotopy_guidance_sim", ros_env), "--scenario", "tight", "--json",
            "--report", str(png), "--record", str(bag)]
     rc, stdout, stderr = run_until_work_starts_then_block(cmd, ros_env, SIM_WORK, blocked)
     assert rc == 2, stderr

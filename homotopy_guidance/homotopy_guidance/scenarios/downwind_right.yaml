@@ -1,6 +1,8 @@
 # Closed-loop scenario for homotopy_guidance_sim (and the params file of its recorded bag).
-# Two sections: "scenario" (initial state, aircraft) and the guidance node's ROS 2
-# parameters ("homotopy_guidance: ros__parameters", usable as homotopy_guidance_replay --params).
+# Two sections: "scenario" (initial state, aircraft: the point mass's roll response and each
+# JSBSim model's best glide; optional wind and sensors, see homotopy_guidance/scenario.py) and the
+# guidance node's ROS 2 parameters ("homotopy_guidance: ros__parameters", usable as
+# homotopy_guidance_replay --params of the point-mass flight).
 # Units: m, rad, s, m/s (ENU, REP-103 heading counter-clockwise from east).
 scenario:
   description: >
@@ -8,8 +10,12 @@ scenario:
     (psi0 = 3 pi / 4), 6500 m of level flight to lose; the cheaper plan is the right-hand turn.
   initial: {x: -2000.0, y: -1000.0, heading: 2.356194490192345, airspeed: 55.0, altitude: 600.0}
   aircraft:
-    bank_lag: 0.3                 # s, first-order roll response
-    max_roll_rate: 0.2617993877991494  # 15 deg/s
+    point_mass:
+      bank_lag: 0.3                 # s, first-order roll response
+      max_roll_rate: 0.2617993877991494  # 15 deg/s
+    jsbsim:  # engine out: best-glide TAS and measured glide ratio (the guidance then plans a glide at it)
+      c172p: {airspeed: 40.5, glide_ratio: 10.40}
+      c182: {airspeed: 43.0, glide_ratio: 10.51}
   expect: {turn: right}
 homotopy_guidance:
   ros__parameters:
@@ -25,7 +31,7 @@ homotopy_guidance:
     turn: auto
     solver:
       nodes: 100
-      steps: 20
+      steps: 10
     command_rate: 20.0
     replan_period: 1.0            # s: the deployed default (config/guidance.yaml)
     input_timeout: 1.0
