@@ -14,6 +14,11 @@ from dataclasses import replace
 from .config import Settings, same_geometry
 from .planner import Command, Plan, Planner, StateSample, Status, progress, state_reason
 
+CLOCK_RACE = 0.05
+"""Seconds by which a state may seem received after the time a command or diagnostics is computed for,
+without that counting as the clock going back (two callbacks' clock readings, sub-millisecond apart;
+a restarted bag or simulation jumps back by far more)."""
+
 
 class Guidance:
     """The guidance state machine shared by the node and the offline replay (thread-safe).
@@ -142,12 +147,19 @@ class Guidance:
         return c
 
     def input_age(self, now: float) -> float:
+        """Seconds since the latest accepted state (0 for one received a moment 'after' ``now``: see _age)."""
         with self._lock:
-            return now - self.received_at
+            return self._age(now)
+
+    def _age(self, now: float) -> float:
+        """now - received_at; a state received up to CLOCK_RACE after ``now`` counts as received at ``now``
+        (a callback read the clock, then another accepted a state before it took the lock)."""
+        age = now - self.received_at
+        return 0.0 if -CLOCK_RACE <= age < 0.0 else age
 
     def _stale(self, now: float) -> bool:
         """Input older than input_timeout, or received 'after' now (the clock went back)."""
-        return not 0.0 <= now - self.received_at <= self.input_timeout
+        return not 0.0 <= self._age(now) <= self.input_timeout
 
 
 def build_guidance(settings: Settings, note: Callable[[str], None] | None = None) -> Guidance:

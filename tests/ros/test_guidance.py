@@ -7,7 +7,7 @@ import dataclasses
 import math
 
 from homotopy_guidance.config import GuidanceConfig
-from homotopy_guidance.guidance import Guidance
+from homotopy_guidance.guidance import CLOCK_RACE, Guidance
 from homotopy_guidance.planner import Planner, StateSample, Status
 
 TIMEOUT = 1.0
@@ -43,6 +43,18 @@ def test_a_clock_jumping_back_makes_the_input_stale_and_a_restarted_stream_is_ac
     assert g.accept(sample(6.0), 6.0) == ""  # the restarted stream starts a new sequence
     assert g.command(6.1).status is not Status.STALE
     assert g.due(6.1) is not None  # and is replanned (the last plan was "at" 100 s)
+
+
+def test_a_state_accepted_just_after_the_command_time_is_fresh_not_a_clock_jump():
+    """The diagnostics timer reads the clock, the state callback accepts a state a moment later, then the
+    timer computes: seen from its time the state was received 1 ms 'after' now. Before, that was STALE
+    with input age -0.001 s (a reliability run caught it)."""
+    g = guidance()
+    assert g.accept(sample(100.0), 100.0) == ""
+    plan_now(g, 100.0)
+    assert g.accept(sample(100.5), 100.501) == ""
+    assert g.command(100.5).status is Status.OK and g.input_age(100.5) == 0.0
+    assert g.command(100.5 - 2 * CLOCK_RACE).status is Status.STALE  # more than a race: the clock went back
 
 
 def test_a_stamp_going_backwards_is_rejected_while_the_input_is_fresh_or_the_sample_old():
