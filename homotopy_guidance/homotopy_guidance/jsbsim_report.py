@@ -30,7 +30,7 @@ from typing import Any
 from homotopy_guidance import jsbsim_aircraft as jsb
 from homotopy_guidance.aircraft import Environment, InitialState
 from homotopy_guidance.scenario import load_scenario, scenario_names
-from homotopy_guidance.sim import FIRST_TURN_BANK, HEADING_BAR_DEG, LATERAL_BAR, PROG
+from homotopy_guidance.sim import ARRIVAL_BAR, FIRST_TURN_BANK, HEADING_BAR_DEG, LATERAL_BAR, PROG
 
 REPO = Path(__file__).resolve().parents[2]
 MODELS = ("c172p", "c182")
@@ -170,13 +170,28 @@ def same(a: dict[str, Any], b: dict[str, Any]) -> bool:
 
 
 def summary(results: dict[Run, dict[str, Any]]) -> str:
-    """The sentence over the table: how many flights touched down short, how many met the bar."""
+    """The sentences over the table: of the still-air flights and of the wind ones, how many met the bar and
+    how many touched down short."""
     plain = [r for run, r in results.items() if not run.tag]
-    short = [r for r in plain if r["outcome"] == "touchdown"]
-    met = [r for r in plain if r["meets_bar"]]
-    return (f"Of the {len(plain)} flights ({len(MODELS)} models x {len(plain) // len(MODELS)} scenarios), "
-            f"{len(short)} touch down short of the threshold and {len(met)} meet the bar (crossing with "
-            f"|lateral| <= {LATERAL_BAR:g} m, |track error| <= {HEADING_BAR_DEG:g} deg, bank within the limit).")
+    windy = [r for r in plain if any(r["wind_ms"].values()) or r["gusts"]["rms_ms"] > 0.0]
+    still = [r for r in plain if r not in windy]
+
+    def count(rs: list[dict[str, Any]]) -> str:
+        met, short = (sum(r["meets_bar"] for r in rs), sum(r["outcome"] == "touchdown" for r in rs))
+        return f"{met} of {len(rs)} meet the bar and {short} touch down short"
+
+    return (f"Of the {len(plain)} flights ({len(MODELS)} models x {len(plain) // len(MODELS)} scenarios): in still "
+            f"air, {count(still)}; in a wind or gusts the still-air planner does not know of, {count(windy)}. The bar: "
+            f"crossing with |lateral| <= {LATERAL_BAR:g} m, |track error| <= {HEADING_BAR_DEG:g} deg, bank within "
+            f"the limit and, gliding, the crossing height within runway.arrival_height {ARRIVAL_BAR[0]:+g} m / "
+            f"{ARRIVAL_BAR[1]:+g} m. The wind flights show the gap that planning in the air mass is to close.")
+
+
+def above_arrival(results: dict[Run, dict[str, Any]]) -> str:
+    """The range of the crossing heights above runway.arrival_height of the gliding flights that crossed."""
+    above = [r["height_at_threshold_m"] - (r["arrival_bar_m"][0] - ARRIVAL_BAR[0]) for run, r in results.items()
+             if not run.tag and r["outcome"] == "crossing" and r.get("arrival_bar_m")]
+    return f"{min(above):.1f} m to {max(above):.1f} m" if above else "(none crossed gliding)"
 
 
 def write_doc(path: Path, results: dict[Run, dict[str, Any]], again: dict[str, Any], facts: tuple, wall: float,
@@ -191,8 +206,7 @@ def write_doc(path: Path, results: dict[Run, dict[str, Any]], again: dict[str, A
     path.write_text(TEMPLATE.format(
         summary=summary(results), head=TABLE_HEAD, rows=rows, extra=extra, notes=notes, wall=wall,
         jobs_note=f"{len(results) + 1} flights", steps=steps, step=STEP_DEG, glides=glides, gains=gains_table(),
-        gear=", ".join(f"{m} {h:.2f} m" for m, h in gear.items()),
-        gear_glide=", ".join(f"{m} {h * jsb.GLIDE_DATA[m].glide_ratio:.0f} m" for m, h in gear.items()),
+        gear=", ".join(f"{m} {h:.2f} m" for m, h in gear.items()), above=above_arrival(results),
         first_turn=math.degrees(FIRST_TURN_BANK), again=AGAIN, same="the same" if same(base, again) else
         "NOT the same (a lock-step fault: see lockstep_mismatches)", again_plans=plans(again),
         again_outcome=outcome(again), mismatches=sum(r["lockstep_mismatches"] for r in results.values())))
@@ -243,8 +257,7 @@ Trajectory Optimization of Aircraft" (homotopy_core); nothing of it changes for 
 
 ## Every bundled scenario on the c172p and the c182
 
-{summary} **Today's guidance touches down short in JSBSim**: these numbers are honest and are
-meant to move with the later issues (energy planning, path following).
+{summary}
 
 {head}
 {rows}
@@ -272,18 +285,19 @@ bar while every plan failed. "Turn" is the side of the flown track's net heading
 of the first bank command beyond {first_turn:g} deg is given apart (a plan may open with a small
 bank the other way). Every time is flight time from the start, one clock.
 
-Why short (what the runs show; the later issues are to take it on):
+What the energy planning changed, and what is left (what the runs show):
 
-- The guidance plans in glide mode at the model's *straight* glide ratio, and a turn lowers it
-  (E(phi) below); every replan starts from the height actually left, so the plans shrink until the
-  remaining geometry needs more path than the height gives (the INFEASIBLE plans near the end: the
-  last plan in force is then followed into the ground).
-- The guidance is given the reference point's (the CG's) height and plans it down to the runway
-  elevation at the threshold, while the lowest gear point hangs below it in the glide ({gear}):
-  at the glide ratio that alone is {gear_glide} short.
-- `straight_in` (510 m up, 6.0 km out) was set for a glide ratio of 12: at 10.4 / 10.5 the
-  threshold is out of reach from the start, every plan is INFEASIBLE and the aircraft glides wings
-  level into the ground.
+- The plans count what a turn costs (`glide.induced_share`, E(phi) below) and end 15 m
+  (`runway.arrival_height`) plus the 20 m reserve (`glide.reserve`) over the threshold on a 500 m
+  stabilised final. The model's sink beyond the planner's model comes out of the reserve: the
+  flights that crossed did so {above} above the arrival height (the bar: -10 m / +20 m).
+- The guidance is given the reference point's (the CG's) height; the lowest gear point hangs below
+  it in the glide ({gear}): the reserve covers it.
+- Left: the replans that fail near the end (INFEASIBLE "short by" when the reserve is being spent,
+  below final.min_height no new plan; NOT_CONVERGED where the turn onto the final cannot be made
+  from where the aircraft is), with no feedback on the path error between replans, and the bank
+  stepping where consecutive plans alternate between an OK plan and a best-effort one: the
+  path-following issue's.
 
 ## Glide mode at the model's glide ratio
 
