@@ -84,7 +84,11 @@ jsbsim: setup
 # maps docs/envelope_*.png, summary docs/envelope.json, the 1 -> 2 worker scaling timed in the same run
 # (--scaling). Per-chunk results for --resume in build/envelope/. Exit code 1 if an OK plan fails the check.
 # envelope-large: 1e5 states; prints the throughput (plans/s per worker core), report docs/envelope_large.md.
-.PHONY: envelope envelope-large
+# envelope-energy: the energy-aware envelope (issue 17, --energy): each state given the height whose glide is its
+# downrange, planned in glide mode with the node's energy defaults, OK plans verified with the glide check, coverage
+# by the energy-aware bound; the same 4000 states at reserves 0 10 20 30 m (the trade-off table), report
+# docs/envelope_energy.md (+ docs/envelope_energy_*.png), summary build/envelope/energy.json. Exit code 1 on a false OK.
+.PHONY: envelope envelope-large envelope-energy
 envelope: setup
 	mkdir -p build/envelope
 	$(ACTIVATE) && OPENBLAS_NUM_THREADS=1 homotopy_guidance_envelope --workers 2 --scaling \
@@ -94,6 +98,11 @@ envelope-large: setup
 	mkdir -p build/envelope
 	$(ACTIVATE) && OPENBLAS_NUM_THREADS=1 homotopy_guidance_envelope --states 100000 --workers 2 \
 		--report docs/envelope_large.md --json build/envelope/large.json
+
+envelope-energy: setup
+	mkdir -p build/envelope
+	$(ACTIVATE) && OPENBLAS_NUM_THREADS=1 homotopy_guidance_envelope --energy --reserve 0 10 20 30 --workers 2 \
+		--report docs/envelope_energy.md --json build/envelope/energy.json
 
 clean:
 	rm -rf .venv ros2_ws/build ros2_ws/install ros2_ws/log build .pytest_cache .ruff_cache .hypothesis

@@ -74,10 +74,20 @@ __all__ = [
 ]
 
 
+WARM_UP_LIMITED = (-0.5467, -0.8373, 0.5378, 2.6786, -0.9036, Limits(4.4277, 253.05, 0.43633))
+"""(x0, y0, psi0, rf, kappa0, limits) of a state whose plan reaches the limits-inside stage (an energy-aware
+envelope state, 25 deg planning bank, 20 deg/s): :func:`warm_up` plans it, so that the barrier's kernels
+are loaded before real use (their first call otherwise took ~80 ms in a sweep's worker)."""
+
+
 def warm_up(nodes: int = 100) -> None:
     """Compile the kernels and touch every code path once (call before real-time use).
 
-    One solve from the straight line and one warm-started from it (its own compiled entry).
+    One solve from the straight line and one warm-started from it (its own compiled entry), then one
+    :func:`plan` that reaches the limits-inside stage (the barrier's kernels, the fine grid's refinement
+    and the geometric start path).
     """
     problem, options = ApproachProblem(-1.0, -0.5, 2.0, 2.0, nodes), HomotopyOptions(steps=1, newton_steps=1)
     solve(problem, options, guess=solve(problem, options))
+    x0, y0, psi0, rf, kappa0, limits = WARM_UP_LIMITED
+    plan(ApproachProblem(x0, y0, psi0, rf, nodes, kappa0, limits))

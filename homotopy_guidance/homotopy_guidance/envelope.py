@@ -1,9 +1,10 @@
 """Certification sweep of the guidance over a seeded envelope of aircraft states (on Dask).
 
 ``homotopy_guidance_envelope [--states N] [--seed S] [--distance LOW [HIGH]] ... [--bound NAME]
-[--workers N | --scheduler ADDRESS] [--chunk-size N] [--report FILE.md] [--json FILE] [--results FILE]
-[--resume] [--scaling] [--quiet]``, or ``--replay-state ID [same options] [--plot FILE]`` /
-``--replay-json FILE [--plot FILE]`` to re-plan one state in-process with the solver's full record.
+[--energy [--glide-ratio E0] [--reserve R ...]] [--workers N | --scheduler ADDRESS] [--chunk-size N]
+[--report FILE.md] [--json FILE] [--results FILE] [--resume] [--scaling] [--quiet]``, or
+``--replay-state ID [same options] [--plot FILE]`` / ``--replay-json FILE [--plot FILE]`` to re-plan
+one state in-process with the solver's full record.
 
 It answers: over the states the aircraft can be in, where does the guidance give a flyable plan,
 and is every plan it gives flyable? Every state is planned by exactly the node's code,
@@ -11,6 +12,16 @@ and is every plan it gives flyable? Every state is planned by exactly the node's
 every OK plan is checked by :func:`homotopy_core.verify.verify_path` (an OK plan that fails it is a
 *false OK*), and every state is labelled feasible / marginal / infeasible by a pluggable
 :class:`FeasibilityBound` chosen by name (``--bound``, registry :data:`BOUNDS`).
+
+Two modes. Without ``--energy`` (the constrained-planning definitions) each state is planned with
+its downrange given, no final and no planning margin, and labelled by :class:`DubinsBound`. With
+``--energy`` (the energy-aware envelope, issue 17) each state is given a height instead, the one
+whose wings-level glide is its sampled downrange over the arrival height (:class:`Energy`), and
+planned in the node's glide mode with its energy defaults (arrival height, reserve, final, planning
+margin); every OK plan is verified with the glide check too, and the default bound is
+:class:`EnergyBound`. ``--reserve R1 R2 ...`` sweeps the same states once per reserve (one results
+file each, on one cluster): the report's trade-off table gives, per reserve, the states feasible by
+the bound, the OK plans, the coverage, the "short by" plans and the false OKs.
 
 Design
 ------
@@ -38,7 +49,13 @@ Design
   uninterrupted run.
 - **Replay**: ``--replay-state ID`` re-plans one state in this process and prints the plan, its
   check, and the seed's homotopy on each turn branch of the state's problem solved with
-  ``record=True`` (the path at every RK4 step of alpha); ``--plot`` draws those paths.
+  ``record=True`` (the path at every RK4 step of alpha); ``--plot`` draws those paths. With
+  ``--energy`` it takes one ``--reserve``; ``--replay-json`` replays a state with the energy
+  settings its file names, if any.
+- **Several reserves** (``--energy --reserve R ...``): one :class:`SweepSpec` per reserve (its
+  :class:`Energy` in the results file's header, so ``--resume`` continues each reserve's file), the
+  chunks of all of them on one cluster; the report details the node's default reserve if it is swept
+  (else the first) and tabulates all (``--scaling``, the 1 -> N timing, is the fixed mode's).
 
 Exit codes: 0 done; 1 done with false OKs (the report is written); 2 usage or input error (one
 line on stderr); 130 interrupted (``--stop-after-chunks`` simulates it, for tests).
@@ -60,22 +77,25 @@ import sys
 import threading
 import time
 from collections.abc import Callable, Iterator, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any, NamedTuple, Protocol
 
 import numpy as np
 
 import homotopy_core as hc
-from homotopy_core.dubins import radius_for, shortest_length
+from homotopy_core.dubins import radius_for, shortest_length, shortest_path
 from homotopy_core.verify import Verification, verify_path
 
 from .config import GuidanceConfig
+from .energy import final_length, height_to_spend
 from .outputs import OutputError, check_output_path, check_report_path
 from .params import BY_FIELD, default
-from .planner import Plan, Planner, StateSample, Status, initial_curvature
+from .planner import Plan, Planner, StateSample, Status
 
 PROG = "homotopy_guidance_envelope"
+ENERGY_BOUND = "energy"
+"""The bound of an --energy sweep (:class:`EnergyBound`)."""
 DEFAULT_SEED = 1
 DEFAULT_STATES = 4000
 DEFAULT_CHUNK = 100
@@ -88,7 +108,7 @@ FRAME_ID = "map"
 RUNWAY_END = (0.0, 0.0, 0.0)
 """The threshold at the ENU origin, landing course 0: the ENU frame is the runway frame."""
 PLANNER_CACHE = 64
-"""Planners kept per worker process, one per (bank limit, roll-rate limit) pair."""
+"""Planners kept per worker process, one per (bank limit, roll-rate limit, energy setting)."""
 TIMING_FIELDS = ("solve_time", "cpu_time")
 """Record fields that depend on the machine, left out when runs are compared."""
 LOCAL_HTTP = "127.0.0.1:0"
@@ -102,6 +122,12 @@ FINGERPRINT_LENGTH = 16
 MAX_DIFFERING = 20
 """Ids of states whose records differ between the 1- and the N-worker run, kept for the report."""
 DEG = math.pi / 180.0
+ARRIVAL_HEIGHT = default("arrival_height")
+"""m over the threshold a gliding plan arrives at (the node's default, --energy)."""
+INDUCED_SHARE = default("induced_share")
+"""f of the glide model the node plans with (--energy): the glide check's."""
+SHORT_OF_ENERGY = "short by "
+"""How the message of a plan INFEASIBLE for want of height starts (glide mode)."""
 
 
 class UsageError(Exception):
@@ -158,40 +184,76 @@ def _number_text(v: float) -> str:
 
 
 @dataclass(frozen=True)
+class Energy:
+    """The glide of an energy-aware sweep (``--energy``): its states have a height and are planned gliding.
+
+    A state's height is the one whose wings-level glide is its sampled downrange over the arrival
+    height, no reserve: ``z = runway elevation + arrival_height + downrange_ratio * distance /
+    glide_ratio`` (:attr:`EnvelopeState.z`); its plan spends it less the arrival height and the
+    reserve (:attr:`EnvelopeState.height_to_spend`).
+    """
+
+    glide_ratio: float = default("glide_ratio")
+    """E0: the still-air, wings-level glide ratio (``--glide-ratio``)."""
+    reserve: float = default("reserve")
+    """glide.reserve [m]: height kept, not spent on path length (``--reserve``)."""
+
+    def options(self) -> list[str]:
+        """The command-line tokens that give this energy setting."""
+        ratio = [] if self.glide_ratio == default("glide_ratio") else ["--glide-ratio", _number_text(self.glide_ratio)]
+        return ["--energy", *ratio, "--reserve", _number_text(self.reserve)]
+
+    def to_json(self) -> dict[str, float]:
+        return {"glide_ratio": self.glide_ratio, "reserve": self.reserve}
+
+    @classmethod
+    def from_json(cls, data: Any) -> Energy:  # noqa: ANN401 -- parsed JSON
+        """From :meth:`to_json`'s form (UsageError if it is not one)."""
+        try:
+            return cls(float(data["glide_ratio"]), float(data["reserve"]))
+        except (KeyError, TypeError, ValueError) as err:
+            raise UsageError(f"not an energy setting ({type(err).__name__}: {err})") from err
+
+
+@dataclass(frozen=True)
 class SweepSpec:
-    """What a sweep samples: the seed, the number of states and each dimension's range (its unit)."""
+    """What a sweep samples: the seed, the number of states and each dimension's range (its unit); and with an
+    ``energy``, the glide its states are planned with (``--energy``; None: the fixed downrange)."""
 
     seed: int = DEFAULT_SEED
     states: int = DEFAULT_STATES
     ranges: tuple[tuple[float, float], ...] = tuple((d.low, d.high) for d in DIMENSIONS)
+    energy: Energy | None = None
 
     def state(self, state_id: int) -> EnvelopeState:
         """State ``state_id``: one uniform draw per dimension from ``default_rng([seed, state_id])``."""
         u = np.random.default_rng([self.seed, state_id]).random(len(DIMENSIONS))
         values = {d.name: float((lo + ui * (hi - lo)) * d.to_si)
                   for d, (lo, hi), ui in zip(DIMENSIONS, self.ranges, u, strict=True)}
-        return EnvelopeState(state_id, values)
+        return EnvelopeState(state_id, values, self.energy)
 
     def range_of(self, name: str) -> tuple[float, float]:
         """(low, high) of dimension ``name``, in its unit."""
         return self.ranges[DIMENSIONS.index(BY_DIMENSION[name])]
 
     def compatible(self, other: SweepSpec) -> bool:
-        """Whether the states of ``other`` are this spec's (the number of states may differ)."""
-        return self.seed == other.seed and self.ranges == other.ranges
+        """Whether the states and plans of ``other`` are this spec's (the number of states may differ)."""
+        return self.seed == other.seed and self.ranges == other.ranges and self.energy == other.energy
 
     def options(self) -> list[str]:
-        """The command-line tokens that give this spec's seed and non-default ranges."""
+        """The command-line tokens that give this spec's seed, non-default ranges and energy setting."""
         tokens = ["--seed", str(self.seed)]
         for d, (lo, hi) in zip(DIMENSIONS, self.ranges, strict=True):
             if (lo, hi) != (d.low, d.high):
                 tokens += [d.option, _number_text(lo)] + ([_number_text(hi)] if hi != lo else [])
-        return tokens
+        return tokens + (self.energy.options() if self.energy else [])
 
     def to_json(self) -> dict[str, Any]:
-        return {"seed": self.seed, "states": self.states,
+        """The spec as JSON (``energy`` only in an energy-aware sweep's)."""
+        data = {"seed": self.seed, "states": self.states,
                 "ranges": {d.name: [lo, hi] for d, (lo, hi) in zip(DIMENSIONS, self.ranges, strict=True)},
                 "units": {d.name: d.unit for d in DIMENSIONS}}
+        return {**data, "energy": self.energy.to_json()} if self.energy else data
 
     @classmethod
     def from_json(cls, data: dict[str, Any]) -> SweepSpec:
@@ -200,18 +262,21 @@ class SweepSpec:
             ranges = data["ranges"]
             if set(ranges) != set(BY_DIMENSION):
                 raise UsageError(f"its dimensions {sorted(ranges)} are not this tool's {sorted(BY_DIMENSION)}")
+            energy = Energy.from_json(data["energy"]) if data.get("energy") is not None else None
             return cls(int(data["seed"]), int(data["states"]),
-                       tuple((float(ranges[d.name][0]), float(ranges[d.name][1])) for d in DIMENSIONS))
+                       tuple((float(ranges[d.name][0]), float(ranges[d.name][1])) for d in DIMENSIONS), energy)
         except (KeyError, TypeError, ValueError, IndexError) as err:
             raise UsageError(f"not a sweep specification ({type(err).__name__}: {err})") from err
 
 
 @dataclass(frozen=True)
 class EnvelopeState:
-    """One sampled state: its id and each dimension's value (SI: m, rad, m/s, rad/s, ratios)."""
+    """One sampled state: its id and each dimension's value (SI: m, rad, m/s, rad/s, ratios); with an
+    ``energy``, a state of an energy-aware sweep (it has a height and is planned gliding)."""
 
     id: int
     values: dict[str, float] = field(compare=True)
+    energy: Energy | None = None
 
     @property
     def distance(self) -> float:
@@ -248,43 +313,74 @@ class EnvelopeState:
         return self.values["initial_bank_fraction"] * self.max_bank
 
     @property
+    def z(self) -> float:
+        """Height [m] (ENU z): the runway's without an energy (not used in the fixed downrange mode); with one,
+        the height whose wings-level glide is ``downrange_ratio * distance`` over the arrival height."""
+        if self.energy is None:
+            return RUNWAY_END[2]
+        return RUNWAY_END[2] + ARRIVAL_HEIGHT + self.values["downrange_ratio"] * self.distance / self.energy.glide_ratio
+
+    @property
+    def height_to_spend(self) -> float:
+        """Energy height [m] a gliding plan spends (NaN without an energy): z above the runway less the arrival
+        height and the reserve (no speed to lose: the plan flies the state's airspeed)."""
+        if self.energy is None:
+            return math.nan
+        return height_to_spend(self.z - RUNWAY_END[2], 0.0, ARRIVAL_HEIGHT, self.energy.reserve)
+
+    @property
     def downrange(self) -> float:
-        return self.values["downrange_ratio"] * self.distance
+        """The path length [m] the state has: ``downrange_ratio * distance``, given (fixed mode); with an energy,
+        the glide length available, E0 * :attr:`height_to_spend` (wings level: the longest path a plan may fly)."""
+        if self.energy is None:
+            return self.values["downrange_ratio"] * self.distance
+        return self.energy.glide_ratio * self.height_to_spend
 
     def sample(self) -> StateSample:
         """The state as the node receives it (z is not used in the fixed downrange mode)."""
-        return StateSample(0.0, FRAME_ID, self.x, self.y, 0.0, self.heading, self.airspeed, self.bank0)
+        return StateSample(0.0, FRAME_ID, self.x, self.y, self.z, self.heading, self.airspeed, self.bank0)
 
     def config(self) -> GuidanceConfig:
-        return config_for(self.max_bank, self.max_roll_rate)
+        return config_for(self.max_bank, self.max_roll_rate, self.energy)
 
     def to_json(self) -> dict[str, Any]:
-        return {"id": self.id, **self.values}
+        data = {"id": self.id, **self.values}
+        return {**data, "energy": self.energy.to_json()} if self.energy else data
 
     @classmethod
     def from_json(cls, data: Any) -> EnvelopeState:  # noqa: ANN401 -- parsed JSON
-        """From :meth:`to_json`'s form, or a record / failing-state entry holding it under ``state``."""
+        """From :meth:`to_json`'s form, or a record / failing-state entry holding it under ``state`` (and its
+        energy setting, if any, under ``energy``)."""
         if isinstance(data, dict) and isinstance(data.get("state"), dict):
-            data = {"id": data.get("id", -1), **data["state"]}
+            data = {"id": data.get("id", -1), **data["state"], "energy": data.get("energy")}
         if not isinstance(data, dict):
             raise UsageError("a state must be a JSON object with the dimensions' values")
         missing = [d.name for d in DIMENSIONS if d.name not in data]
         if missing:
             raise UsageError(f"the state has no {', '.join(missing)}")
+        energy = Energy.from_json(data["energy"]) if data.get("energy") is not None else None
         try:
             values = {d.name: float(data[d.name]) for d in DIMENSIONS}
-            return cls(int(data.get("id", -1)), values)
+            return cls(int(data.get("id", -1)), values, energy)
         except (TypeError, ValueError) as err:
             raise UsageError(f"a state value is not a number: {err}") from err
 
 
-def config_for(max_bank: float, max_roll_rate: float) -> GuidanceConfig:
-    """The guidance configuration of a state's limits: runway at the origin, course 0, both turns; the
-    downrange given (fixed mode), no final and no planning margin, so that the plan's problem is the one
-    the bounds D and "feasible" are defined on (the constrained-planning definitions)."""
+def config_for(max_bank: float, max_roll_rate: float, energy: Energy | None = None) -> GuidanceConfig:
+    """The guidance configuration of a state's limits: runway at the origin, course 0, both turns.
+
+    Without ``energy``: the downrange given (fixed mode), no final and no planning margin, so that the
+    plan's problem is the one the bounds D and "feasible" are defined on (the constrained-planning
+    definitions). With it: the node's glide mode with its energy defaults (arrival height, final,
+    planning margin, induced share), the sweep's glide ratio and reserve.
+    """
+    if energy is None:
+        return GuidanceConfig(frame_id=FRAME_ID, runway_x=0.0, runway_y=0.0, runway_course=0.0,
+                              max_bank=max_bank, max_roll_rate=max_roll_rate, turn="auto", downrange_mode="fixed",
+                              final_length=0.0, planning_margin=0.0)
     return GuidanceConfig(frame_id=FRAME_ID, runway_x=0.0, runway_y=0.0, runway_course=0.0,
-                          max_bank=max_bank, max_roll_rate=max_roll_rate, turn="auto", downrange_mode="fixed",
-                          final_length=0.0, planning_margin=0.0)
+                          max_bank=max_bank, max_roll_rate=max_roll_rate, turn="auto", downrange_mode="glide",
+                          glide_ratio=energy.glide_ratio, reserve=energy.reserve)
 
 
 # ------------------------------------------------------------------------------ feasibility bounds
@@ -341,6 +437,63 @@ class DubinsBound:
         return BoundResult(label_for(state.downrange, d, required), d, required)
 
 
+@dataclass(frozen=True)
+class EnergyBound:
+    """The energy-aware definition (``--energy``): the glide length available against D_E.
+
+    - L = E0 (z - arrival_height - reserve) (:attr:`EnvelopeState.downrange`) is the longest path the
+      glide allows: a path of length l costs (l + f (V^2/g)^2 int kappa^2 ds) / E0 >= l / E0 of height.
+    - D_E = the final + the Dubins length to the final point with the planner's turn radius (the
+      planning bank b_p = max_bank - planning_margin at the state's airspeed), the planner's own
+      ``Plan.shortest`` (:func:`final_approach`): no path the planner may plan is shorter.
+    - So L < D_E is *infeasible*: no plan has the energy. *Feasible*: L >= max(1.15 D_E, D_E + 4 V b_p / p
+      + V |bank0| / p) + T, the fixed bound's room for the roll-ins at the planning bank (p the
+      roll-rate limit), plus T = f (V^2/g)^2 theta / R_p = f (V^2/g) tan(b_p) theta, the wings-level length
+      the turns of that Dubins path (total turn angle theta on the radius R_p) cost by the glide model.
+      *Marginal* between, and so is a state that would be feasible but is below ``final.min_height``,
+      where the node makes no new plan by design.
+    - Coverage is computed on the feasible states: the lower bound D_E is exact for the planner's problem
+      (:func:`final_approach`), the margins above it are the project's definition of "must be planned".
+    """
+
+    name: str = ENERGY_BOUND
+    description: str = (
+        "L = E0 (z - arrival_height - reserve), the glide length available; D_E = final + Dubins shortest path to "
+        "the final point with R_p = V^2 / (g tan b_p), b_p = max_bank - planning_margin (Plan.shortest); feasible: "
+        f"L >= max({FEASIBLE_RATIO:g} D_E, D_E + {ROLL_TURNS:g} V b_p / max_roll_rate + V |bank0| / max_roll_rate) "
+        "+ f (V^2/g) tan(b_p) theta (theta: the Dubins path's total turn angle; what its turns cost by the glide "
+        "model) and not below final.min_height; marginal: D_E <= L below that; infeasible: L < D_E")
+
+    def label(self, state: EnvelopeState) -> BoundResult:
+        if state.energy is None:
+            raise ValueError("the energy bound labels the states of an --energy sweep only")
+        planner = planner_for(state.max_bank, state.max_roll_rate, state.energy)
+        shortest, turns = final_approach(planner, state.sample())
+        v, rate = state.airspeed, state.max_roll_rate
+        rolls = ROLL_TURNS * v * planner.cfg.planning_bank / rate + v * abs(state.bank0) / rate
+        required = max(FEASIBLE_RATIO * shortest, shortest + rolls) + turns
+        label = label_for(state.downrange, shortest, required)
+        if label is Label.FEASIBLE and state.z - RUNWAY_END[2] < planner.cfg.final_min_height:
+            label = Label.MARGINAL
+        return BoundResult(label, shortest, required)
+
+
+def final_approach(planner: Planner, sample: StateSample) -> tuple[float, float]:
+    """D_E [m] of a state and what the turns of its Dubins path cost [m of wings-level length] (:class:`EnergyBound`).
+
+    D_E: the final plus the Dubins shortest path to the final point with the planner's turn radius, on
+    :meth:`Planner.problem` (the numbers of ``Plan.shortest``, in the same order); the cost: the glide
+    model's :meth:`~homotopy_guidance.energy.GlideModel.turn_length` of int kappa^2 ds = theta / R_p.
+    """
+    problem, unit = planner.problem(sample, 0.0), planner._unit(sample)
+    radius = problem.limits.radius
+    path = shortest_path(problem.x0, problem.y0, problem.psi0, radius)
+    xr, yr = planner.cfg.threshold.to_runway(sample.x, sample.y)
+    final = final_length(float(xr), float(yr), planner.cfg.final_length)
+    turned = sum(length for piece, length in zip(path.word, path.segments, strict=True) if piece != "S") / radius
+    return path.length * unit + final, planner.glide.turn_length(turned / (radius * unit), sample.airspeed)
+
+
 def label_for(downrange: float, shortest: float, required: float) -> Label:
     """Feasible at or above ``required``, infeasible below ``shortest``, marginal between."""
     if downrange >= required:
@@ -350,11 +503,17 @@ def label_for(downrange: float, shortest: float, required: float) -> Label:
 
 BOUNDS: dict[str, FeasibilityBound] = {}
 DEFAULT_BOUND = "dubins"
+"""The bound of a fixed-downrange sweep (that of an --energy sweep: :data:`ENERGY_BOUND`)."""
 
 
 def register_bound(bound: FeasibilityBound) -> None:
     """Make ``bound`` selectable by ``--bound NAME`` (a later registration of a name replaces it)."""
     BOUNDS[bound.name] = bound
+
+
+def default_bound(energy: bool) -> str:
+    """The bound's name without ``--bound``: :data:`ENERGY_BOUND` for an --energy sweep, else :data:`DEFAULT_BOUND`."""
+    return ENERGY_BOUND if energy else DEFAULT_BOUND
 
 
 def bound_named(name: str) -> FeasibilityBound:
@@ -365,13 +524,14 @@ def bound_named(name: str) -> FeasibilityBound:
 
 
 register_bound(DubinsBound())
+register_bound(EnergyBound())
 
 
 # ------------------------------------------------------------------------------ planning a state (workers)
 @functools.lru_cache(maxsize=PLANNER_CACHE)
-def planner_for(max_bank: float, max_roll_rate: float) -> Planner:
-    """This process's planner for a pair of limits (:func:`config_for`)."""
-    return Planner(config_for(max_bank, max_roll_rate))
+def planner_for(max_bank: float, max_roll_rate: float, energy: Energy | None = None) -> Planner:
+    """This process's planner for a pair of limits and an energy setting (:func:`config_for`)."""
+    return Planner(config_for(max_bank, max_roll_rate, energy))
 
 
 def code_fingerprint() -> str:
@@ -399,11 +559,19 @@ def warm_worker() -> str:
 
 
 def verify_plan(plan: Plan, state: EnvelopeState) -> Verification:
-    """The project's independent check of a plan's published arrays against the state and its limits."""
+    """The project's independent check of a plan's published arrays against the state and its limits.
+
+    With an energy, the glide check too: the path (its length is the plan's) must cost by the glide model
+    the height the state has to spend, :attr:`EnvelopeState.height_to_spend` (the sweep's own number, not
+    the plan's ``Plan.height_to_spend``), so that it arrives with the reserve over the arrival height.
+    """
+    energy = state.energy
+    glide = None if energy is None else (state.height_to_spend, energy.glide_ratio, INDUCED_SHARE)
     return verify_path(
         plan.arc_length, plan.x, plan.y, plan.heading, plan.curvature, plan.curvature_rate, plan.bank_angle,
-        start=(state.x, state.y, state.heading), end=RUNWAY_END, length=state.downrange,
-        airspeed=plan.airspeed, max_bank=state.max_bank, max_roll_rate=state.max_roll_rate,
+        start=(state.x, state.y, state.heading), end=RUNWAY_END,
+        length=state.downrange if energy is None else plan.downrange,
+        airspeed=plan.airspeed, max_bank=state.max_bank, max_roll_rate=state.max_roll_rate, glide=glide,
     )
 
 
@@ -428,6 +596,7 @@ def outcome(state: EnvelopeState, plan: Plan) -> dict[str, Any]:
         "shortest": _finite_or_none(plan.shortest),
         "verified": None if check is None else check.ok,
         "failures": [] if check is None else list(check.failures),
+        **({"energy": state.energy.to_json()} if state.energy else {}),
     }
 
 
@@ -441,14 +610,21 @@ def verified_ok(record: dict[str, Any]) -> bool:
     return record["status"] == Status.OK.name and record["verified"] is True
 
 
+def short_of_energy(record: dict[str, Any]) -> bool:
+    """An INFEASIBLE plan for want of height ("short by X m of height ...", glide mode)."""
+    return record["status"] == Status.INFEASIBLE.name and record["message"].startswith(SHORT_OF_ENERGY)
+
+
 def plan_state(state: EnvelopeState) -> tuple[Plan, dict[str, Any]]:
-    """Plan one state exactly as the node does, with the downrange given; the plan and its record.
+    """Plan one state exactly as the node does, with the downrange given (with an energy: gliding, the
+    length from the height); the plan and its record.
 
     The record's ``cpu_time`` is this thread's CPU time for the plan and its check [s]: unlike the
     wall time, it does not grow when other processes share the core.
     """
     t0 = time.thread_time()
-    plan = planner_for(state.max_bank, state.max_roll_rate).plan(state.sample(), downrange=state.downrange)
+    planner = planner_for(state.max_bank, state.max_roll_rate, state.energy)
+    plan = planner.plan(state.sample(), downrange=state.downrange if state.energy is None else 0.0)
     record = outcome(state, plan)
     record["cpu_time"] = time.thread_time() - t0
     return plan, record
@@ -616,20 +792,30 @@ def cores(client: Any) -> int:  # noqa: ANN401 -- a dask.distributed.Client
     return sum(w["nthreads"] for w in client.scheduler_info()["workers"].values())
 
 
-def sweep(client: Any, spec: SweepSpec, todo: Sequence[int], chunk_size: int,  # noqa: ANN401
-          on_chunk: Callable[[list[dict[str, Any]]], None], stop_after: int = 0) -> float:
-    """Plan the ids ``todo`` in chunks on the cluster, ``on_chunk`` per finished chunk; the wall time [s].
+class Job(NamedTuple):
+    """One sweep of a run (a reserve of an --energy run): its spec, the ids left to plan, its recorder."""
+
+    spec: SweepSpec
+    todo: Sequence[int]
+    recorder: Any  # a Recorder or a _Collector
+
+
+def sweep(client: Any, jobs: Sequence[Job], chunk_size: int,  # noqa: ANN401
+          on_chunk: Callable[[Job, list[dict[str, Any]]], None], stop_after: int = 0) -> float:
+    """Plan each job's ids ``todo`` in chunks on the cluster, ``on_chunk(job, records)`` per finished chunk;
+    the wall time [s].
 
     KeyboardInterrupt (or :class:`SweepStoppedError` after ``stop_after`` > 0 chunks) cancels the rest.
     """
     from dask.distributed import as_completed
 
     t0 = time.perf_counter()
-    futures = [client.submit(run_chunk, spec, list(todo[i:i + chunk_size]), pure=False)
-               for i in range(0, len(todo), chunk_size)]
+    chunks = [(job, list(job.todo[i:i + chunk_size])) for job in jobs for i in range(0, len(job.todo), chunk_size)]
+    futures = [client.submit(run_chunk, job.spec, ids, pure=False) for job, ids in chunks]
+    job_of = {future.key: job for future, (job, _) in zip(futures, chunks, strict=True)}
     try:
         for finished, future in enumerate(as_completed(futures), start=1):
-            on_chunk(future.result())
+            on_chunk(job_of[future.key], future.result())
             if stop_after and finished >= stop_after and finished < len(futures):
                 raise SweepStoppedError
     finally:
@@ -685,27 +871,28 @@ class ClusterOptions(NamedTuple):
     stop_after: int = 0
 
 
-def timed_sweep(spec: SweepSpec, todo: Sequence[int], options: ClusterOptions, recorder: Any,  # noqa: ANN401
-                progress: Progress) -> Throughput:
-    """Plan ``todo`` on a cluster of its own: ``recorder.start(code)`` once it is up, ``recorder.keep``
-    per finished chunk, with the progress bar; the throughput."""
-    if not todo:
+def timed_sweep(jobs: Sequence[Job], options: ClusterOptions, progress: Progress) -> Throughput:
+    """Plan the jobs' ``todo`` on a cluster of their own: each ``job.recorder.start(code)`` once it is up,
+    ``job.recorder.keep`` per finished chunk of the job, with the progress bar; the throughput."""
+    plans = sum(len(job.todo) for job in jobs)
+    if not plans:
         return Throughput(0, 0, 0.0)
     planned, planner_seconds, cpu_seconds = [0], [0.0], [0.0]
 
-    def chunk_done(records: list[dict[str, Any]]) -> None:
-        recorder.keep(records)
+    def chunk_done(job: Job, records: list[dict[str, Any]]) -> None:
+        job.recorder.keep(records)
         planned[0] += len(records)
         planner_seconds[0] += sum(r["solve_time"] for r in records)
         cpu_seconds[0] += sum(r["cpu_time"] for r in records)
         progress(planned[0])
 
     with dask_client(options.workers, options.scheduler) as (client, code):
-        recorder.start(code)
+        for job in jobs:
+            job.recorder.start(code)
         n = cores(client)
         progress.t0 = time.perf_counter()
-        seconds = sweep(client, spec, todo, options.chunk_size, chunk_done, options.stop_after)
-    return Throughput(len(todo), n, seconds, planner_seconds[0], cpu_seconds[0])
+        seconds = sweep(client, jobs, options.chunk_size, chunk_done, options.stop_after)
+    return Throughput(plans, n, seconds, planner_seconds[0], cpu_seconds[0])
 
 
 class _Collector:
@@ -727,7 +914,7 @@ def measure_scaling(spec: SweepSpec, options: ClusterOptions, quiet: bool) -> tu
     if not quiet:
         print(f"{PROG}: scaling: the sample on 1 worker first, then on {options.workers}", file=sys.stderr)
     collector = _Collector()
-    one = timed_sweep(spec, range(spec.states), options._replace(workers=1), collector,
+    one = timed_sweep([Job(spec, range(spec.states), collector)], options._replace(workers=1),
                       Progress(spec.states, not quiet))
     return one, collector
 
@@ -739,27 +926,33 @@ class Branch(NamedTuple):
     name: str
     psi0: float
     distance: float
-    """Length unit of ``result`` [m] (distance to the threshold)."""
+    """Length unit of ``result`` [m] (distance to the final point: the threshold's without a final)."""
     result: hc.ApproachResult
+    final: float = 0.0
+    """The final [m]: ``result`` is in the frame of the final point, the threshold at x = final."""
 
 
-def alpha_paths(state: EnvelopeState) -> list[Branch]:
+def alpha_paths(state: EnvelopeState, length: float | None = None) -> list[Branch]:
     """The seed's homotopy on each turn branch of the state's nondimensional problem, with ``record=True``.
 
-    The problem as the planner builds it: runway frame, unit length = the distance to the threshold,
-    ``turn_branches`` of the runway-frame heading, kappa0 from the (clamped) initial bank, the
-    configured nodes and homotopy steps; the limits are not in it (they are checked on the result).
+    The problem as the planner builds it (:meth:`Planner.problem`): the frame of the final point (the
+    runway frame, moved back by the final with --energy), unit length = the distance to it, the path
+    length ``length`` [m, the final included] (default: the state's downrange), ``turn_branches`` of
+    the runway-frame heading, kappa0 from the (clamped) initial bank, the configured nodes and
+    homotopy steps; the limits are not in it (they are checked on the result).
     """
-    planner = planner_for(state.max_bank, state.max_roll_rate)
-    cfg, sample = planner.cfg, state.sample()
-    xr, yr = cfg.threshold.to_runway(sample.x, sample.y)
-    dist = math.hypot(xr, yr)
-    kappa0 = initial_curvature(sample, cfg) * dist
-    right, left = hc.turn_branches(cfg.threshold.heading_to_runway(sample.heading))
+    planner = planner_for(state.max_bank, state.max_roll_rate, state.energy)
+    sample = state.sample()
+    problem = planner.problem(sample, state.downrange if length is None else length)
+    unit = planner._unit(sample)
+    xr, yr = planner.cfg.threshold.to_runway(sample.x, sample.y)
+    final = final_length(float(xr), float(yr), planner.cfg.final_length)
+    right, left = hc.turn_branches(problem.psi0)
     branches = []
     for name, psi0 in (("right", right), ("left", left)):
-        problem = hc.ApproachProblem(xr / dist, yr / dist, psi0, state.downrange / dist, cfg.nodes, kappa0)
-        branches.append(Branch(name, psi0, dist, hc.solve(problem, hc.HomotopyOptions(steps=cfg.steps), record=True)))
+        seed = hc.ApproachProblem(problem.x0, problem.y0, psi0, problem.rf, problem.nodes, problem.kappa0)
+        result = hc.solve(seed, hc.HomotopyOptions(steps=planner.cfg.steps), record=True)
+        branches.append(Branch(name, psi0, unit, result, final))
     return branches
 
 
@@ -769,7 +962,7 @@ def replay(state: EnvelopeState, bound: FeasibilityBound, plot: str | None) -> i
 
     warm_worker()  # the plan's solve_time without the kernels' loading
     plan, record = plan_state(state)
-    branches = alpha_paths(state)
+    branches = alpha_paths(state, plan.downrange if state.energy is not None and plan.flyable else None)
     print(envelope_report.replay_text(state, record, bound, plan, branches))
     if plot:
         from .envelope_figures import alpha_path_figure
@@ -781,7 +974,7 @@ def replay(state: EnvelopeState, bound: FeasibilityBound, plot: str | None) -> i
 
 def replay_command(spec: SweepSpec, bound: str, state_id: int) -> str:
     """The one command that re-plans state ``state_id`` of this sweep."""
-    extra = ["--bound", bound] if bound != DEFAULT_BOUND else []
+    extra = ["--bound", bound] if bound != default_bound(spec.energy is not None) else []
     return " ".join([PROG, "--replay-state", str(state_id), *spec.options(), *extra])
 
 
@@ -803,12 +996,13 @@ def _range_option(p: argparse.ArgumentParser, d: Dimension) -> None:
 def parse_args(args: list[str] | None) -> argparse.Namespace:
     """The command line of ``homotopy_guidance_envelope``."""
     paragraphs = __doc__.split("\n\n")
-    p = _Parser(prog=PROG, description=f"{paragraphs[0]} {paragraphs[2]}", epilog=paragraphs[-1])
+    p = _Parser(prog=PROG, description=" ".join(paragraphs[i] for i in (0, 2, 3)), epilog=paragraphs[-1])
     p.add_argument("--states", type=int, default=DEFAULT_STATES, help=f"states sampled (default {DEFAULT_STATES})")
     p.add_argument("--seed", type=int, default=DEFAULT_SEED, help=f"seed, >= 0 (default {DEFAULT_SEED})")
     for d in DIMENSIONS:
         _range_option(p, d)
-    p.add_argument("--bound", default=DEFAULT_BOUND, help=f"feasibility bound by name (default {DEFAULT_BOUND})")
+    p.add_argument("--bound", help=f"feasibility bound by name (default {DEFAULT_BOUND}, with --energy {ENERGY_BOUND})")
+    _energy_options(p)
     p.add_argument("--workers", type=int, default=len(os.sched_getaffinity(0)),
                    help="LocalCluster worker processes, one thread each (default: the cores)")
     p.add_argument("--scheduler", help="address of a running Dask scheduler to use instead of a LocalCluster")
@@ -817,7 +1011,8 @@ def parse_args(args: list[str] | None) -> argparse.Namespace:
     p.add_argument("--json", default=DEFAULT_JSON, help=f"summary JSON (default {DEFAULT_JSON})")
     p.add_argument("--results", help=f"per-chunk results, JSON lines (default: the JSON path with {RESULTS_SUFFIX})")
     p.add_argument("--resume", action="store_true", help="continue the sweep of the results file")
-    p.add_argument("--scaling", action="store_true", help="first time the same sample on 1 worker (1 -> N ratio)")
+    p.add_argument("--scaling", action="store_true",
+                   help="first time the same sample on 1 worker (1 -> N ratio; not with --energy)")
     p.add_argument("--stop-after-chunks", type=int, default=0, metavar="K",
                    help="for tests: stop as Ctrl-C would once K chunks are recorded")
     p.add_argument("--quiet", action="store_true", help="no progress on stderr")
@@ -826,6 +1021,52 @@ def parse_args(args: list[str] | None) -> argparse.Namespace:
     replay_group.add_argument("--replay-json", metavar="FILE", help="re-plan the state in FILE (JSON), verbosely")
     p.add_argument("--plot", metavar="FILE", help="replay: write the homotopy's alpha paths there (PNG)")
     return p.parse_args(args)
+
+
+def _energy_options(p: argparse.ArgumentParser) -> None:
+    ratio, reserve = BY_FIELD["glide_ratio"], BY_FIELD["reserve"]
+    p.add_argument("--energy", action="store_true",
+                   help="the energy-aware envelope: each state gets the height whose wings-level glide is its "
+                        "downrange over the arrival height, planned in glide mode (the node's energy defaults)")
+    p.add_argument("--glide-ratio", type=float, metavar="E0",
+                   help=f"--energy: E0, the wings-level glide ratio (default {ratio.default:g}; within "
+                        f"[{ratio.low:g}, {ratio.high:g}])")
+    p.add_argument("--reserve", type=float, nargs="+", metavar="R",
+                   help=f"--energy: glide.reserve [m], one or several: the same states once per reserve (default "
+                        f"{reserve.default:g}; within [{reserve.low:g}, {reserve.high:g}])")
+
+
+def _in_schema(field_name: str, option: str, value: float) -> float:
+    """``value`` if within the node's range of the parameter ``field_name``, else UsageError."""
+    p = BY_FIELD[field_name]
+    if not p.low <= value <= p.high:
+        raise UsageError(f"{option} {value:g}: needs {p.low:g} <= value <= {p.high:g} [{p.unit}]")
+    return value
+
+
+def energies_from(ns: argparse.Namespace, spec: SweepSpec) -> list[Energy]:
+    """One energy setting per ``--reserve`` with --energy, in the order given; none without (UsageError for a
+    value out of the node's range, a repeated reserve, or a bank limit not above the planning margin)."""
+    if not ns.energy:
+        if ns.glide_ratio is not None or ns.reserve is not None:
+            raise UsageError("--glide-ratio and --reserve go with --energy")
+        return []
+    ratio = _in_schema("glide_ratio", "--glide-ratio", default("glide_ratio") if ns.glide_ratio is None
+                       else ns.glide_ratio)
+    reserves = [_in_schema("reserve", "--reserve", r) for r in ns.reserve or [default("reserve")]]
+    if len(set(reserves)) < len(reserves):
+        raise UsageError(f"--reserve values must differ, got {' '.join(map(_number_text, reserves))}")
+    margin = math.degrees(default("planning_margin"))
+    if not spec.range_of("max_bank")[0] > margin:
+        raise UsageError(f"--energy plans {margin:g} deg inside the bank limit (limits.planning_margin): "
+                         f"--max-bank must be above {margin:g} deg")
+    return [Energy(ratio, r) for r in reserves]
+
+
+def reference_index(specs: Sequence[SweepSpec]) -> int:
+    """The spec the report details: the node's default reserve if swept, else the first."""
+    reserves = [s.energy.reserve if s.energy else math.nan for s in specs]
+    return reserves.index(default("reserve")) if default("reserve") in reserves else 0
 
 
 def spec_from(ns: argparse.Namespace) -> SweepSpec:
@@ -847,17 +1088,19 @@ def spec_from(ns: argparse.Namespace) -> SweepSpec:
     return SweepSpec(ns.seed, ns.states, tuple(ranges))
 
 
-def _check_options(ns: argparse.Namespace) -> None:
+def _check_options(ns: argparse.Namespace, specs: Sequence[SweepSpec]) -> None:
     """UsageError for options that do not go together or outputs that cannot be written."""
     if ns.workers < 1 or ns.chunk_size < 1 or ns.stop_after_chunks < 0:
         raise UsageError("--workers and --chunk-size must be >= 1, --stop-after-chunks >= 0")
-    if ns.scaling and (ns.scheduler or ns.resume or ns.workers < 2):
-        raise UsageError("--scaling times a fresh sweep on LocalClusters: needs --workers >= 2, "
-                         "no --scheduler, no --resume")
+    if ns.scaling and (ns.scheduler or ns.resume or ns.workers < 2 or ns.energy):
+        raise UsageError("--scaling times a fresh fixed-downrange sweep on LocalClusters: needs --workers >= 2, "
+                         "no --scheduler, no --resume, no --energy")
     if ns.plot and ns.replay_state is None and not ns.replay_json:
         raise UsageError("--plot goes with --replay-state or --replay-json")
+    results = [(path, "--results") for path in results_paths(ns, specs)]
+    outputs = [(ns.json, "--json"), *results, (ns.report, "--report")]
     try:
-        for path, option in ((ns.json, "--json"), (results_path(ns), "--results"), (ns.report, "--report")):
+        for path, option in outputs:
             if path:
                 check_output_path(path, option, overwrite=True)
         if ns.report:
@@ -870,10 +1113,21 @@ def results_path(ns: argparse.Namespace) -> Path:
     return Path(ns.results) if ns.results else Path(ns.json).with_suffix(RESULTS_SUFFIX)
 
 
-def figure_paths(report: str) -> dict[str, Path]:
-    """The report's figures: next to it, named after it (docs/envelope.md -> docs/envelope_maps.png, ...)."""
+def results_paths(ns: argparse.Namespace, specs: Sequence[SweepSpec]) -> list[Path]:
+    """Each spec's results file: :func:`results_path` for one, else one per reserve named after it
+    (build/envelope/energy.results.jsonl -> build/envelope/energy.results.reserve-20m.jsonl, ...)."""
+    path = results_path(ns)
+    if len(specs) == 1:
+        return [path]
+    return [path.with_name(f"{path.stem}.reserve-{_number_text(s.energy.reserve)}m{path.suffix}") for s in specs]
+
+
+def figure_paths(report: str, energy: bool = False) -> dict[str, Path]:
+    """The report's figures: next to it, named after it (docs/envelope.md -> docs/envelope_maps.png, ...);
+    an --energy report's has the reserve trade-off too (``reserves``)."""
     p = Path(report)
-    return {name: p.with_name(f"{p.stem}_{name}.png") for name in ("maps", "margin")}
+    names = ("maps", "margin", "reserves") if energy else ("maps", "margin")
+    return {name: p.with_name(f"{p.stem}_{name}.png") for name in names}
 
 
 def main(args: list[str] | None = None) -> int:
@@ -881,19 +1135,29 @@ def main(args: list[str] | None = None) -> int:
     argv = sys.argv[1:] if args is None else list(args)
     try:
         ns = parse_args(argv)
-        bound = bound_named(ns.bound)
         if ns.replay_json:
-            return replay(_state_file(ns.replay_json), bound, ns.plot)
+            state = _state_file(ns.replay_json)
+            return replay(state, _bound(ns, state.energy is not None), ns.plot)
+        bound = _bound(ns, ns.energy)
         spec = spec_from(ns)
+        specs = [replace(spec, energy=energy) for energy in energies_from(ns, spec)] or [spec]
         if ns.replay_state is not None:
-            if ns.replay_state < 0:
-                raise UsageError(f"--replay-state must be >= 0, got {ns.replay_state}")
-            return replay(spec.state(ns.replay_state), bound, ns.plot)
-        _check_options(ns)
-        return run(ns, spec, bound, argv)
+            if ns.replay_state < 0 or len(specs) > 1:
+                raise UsageError(f"--replay-state takes an id >= 0 (got {ns.replay_state}) and one --reserve")
+            return replay(specs[0].state(ns.replay_state), bound, ns.plot)
+        _check_options(ns, specs)
+        return run(ns, specs, bound, argv)
     except UsageError as err:
         print(f"{PROG}: error: {err}", file=sys.stderr)
         return EXIT_USAGE
+
+
+def _bound(ns: argparse.Namespace, energy: bool) -> FeasibilityBound:
+    """The bound named by ``--bound`` or the mode's default (UsageError for the energy bound without energy)."""
+    name = ns.bound or default_bound(energy)
+    if name == ENERGY_BOUND and not energy:
+        raise UsageError(f"the {ENERGY_BOUND} bound labels the states of an --energy sweep")
+    return bound_named(name)
 
 
 def _state_file(path: str) -> EnvelopeState:
@@ -903,28 +1167,33 @@ def _state_file(path: str) -> EnvelopeState:
         raise UsageError(f"cannot read the state {path}: {err}") from err
 
 
-def run(ns: argparse.Namespace, spec: SweepSpec, bound: FeasibilityBound, argv: list[str]) -> int:
-    """The sweep (resumed if asked), then the summary, the JSON and the report; the exit code."""
+def run(ns: argparse.Namespace, specs: Sequence[SweepSpec], bound: FeasibilityBound, argv: list[str]) -> int:
+    """The sweeps of ``specs`` (one, or one per reserve; resumed if asked) on one cluster, then the summary,
+    the JSON and the report; the exit code."""
     machine = {"cpus": os.cpu_count(), "load_average_1min": os.getloadavg()[0]}  # before this run's own load
     options = ClusterOptions(ns.workers, ns.scheduler, ns.chunk_size, ns.stop_after_chunks)
-    recorder = Recorder(results_path(ns), spec, ns.resume)
-    if ns.resume and not ns.quiet:
-        print(f"{PROG}: resuming: {len(recorder.done)} of {spec.states} states in {recorder.path}", file=sys.stderr)
-    scaling = measure_scaling(spec, options, ns.quiet) if ns.scaling else None
-    todo = [i for i in range(spec.states) if i not in recorder.done]
+    recorders = [Recorder(path, spec, ns.resume) for spec, path in zip(specs, results_paths(ns, specs), strict=True)]
+    for recorder in recorders if ns.resume and not ns.quiet else ():
+        print(f"{PROG}: resuming: {len(recorder.done)} of {recorder.spec.states} states in {recorder.path}",
+              file=sys.stderr)
+    scaling = measure_scaling(specs[0], options, ns.quiet) if ns.scaling else None
+    jobs = [Job(r.spec, [i for i in range(r.spec.states) if i not in r.done], r) for r in recorders]
     try:
-        throughput = timed_sweep(spec, todo, options, recorder, Progress(len(todo), not ns.quiet))
+        throughput = timed_sweep(jobs, options, Progress(sum(len(job.todo) for job in jobs), not ns.quiet))
     except (KeyboardInterrupt, SweepStoppedError):
-        print(f"\n{PROG}: interrupted: {len(recorder.done)} of {spec.states} states done, kept in {recorder.path}; "
-              "the same command with --resume continues", file=sys.stderr)
+        done, states = sum(len(r.done) for r in recorders), sum(r.spec.states for r in recorders)
+        print(f"\n{PROG}: interrupted: {done} of {states} states done, kept in "
+              f"{', '.join(str(r.path) for r in recorders)}; the same command with --resume continues", file=sys.stderr)
         return EXIT_INTERRUPTED
     finally:
-        recorder.close()
-    records = [recorder.done[i] for i in range(spec.states)]
-    info = _run_info(ns, argv, machine, throughput, recorder.code)
+        for recorder in recorders:
+            recorder.close()
+    records = [[r.done[i] for i in range(r.spec.states)] for r in recorders]
+    code = ", ".join(sorted({r.code for r in recorders}))
+    info = _run_info(ns, argv, machine, throughput, code)
     if scaling is not None:
-        info["scaling"] = _scaling_info(scaling, throughput, records, recorder.code)
-    return _report(ns, spec, bound, records, info)
+        info["scaling"] = _scaling_info(scaling, throughput, records[0], code)
+    return _report(ns, specs, bound, records, info)
 
 
 def _run_info(ns: argparse.Namespace, argv: list[str], machine: dict[str, Any], throughput: Throughput,
@@ -945,22 +1214,27 @@ def _scaling_info(scaling: tuple[Throughput, _Collector], many: Throughput, reco
             "same_code": collector.code == code}
 
 
-def _report(ns: argparse.Namespace, spec: SweepSpec, bound: FeasibilityBound, records: list[dict[str, Any]],
-            info: dict[str, Any]) -> int:
+def _report(ns: argparse.Namespace, specs: Sequence[SweepSpec], bound: FeasibilityBound,
+            records: list[list[dict[str, Any]]], info: dict[str, Any]) -> int:
+    """Label, summarise and report each spec's records: the reference spec's in full (:func:`reference_index`),
+    with the reserve trade-off of all of them in an --energy run; the exit code."""
     from . import envelope_report
 
-    labels = [bound.label(EnvelopeState.from_json(r)) for r in records]
-    summary = envelope_report.summarise(spec, bound, records, labels, info)
+    labels = [[bound.label(EnvelopeState.from_json(r)) for r in recs] for recs in records]
+    summaries = [envelope_report.summarise(spec, bound, recs, labs, info)
+                 for spec, recs, labs in zip(specs, records, labels, strict=True)]
+    main, energy = reference_index(specs), specs[0].energy is not None
+    summary = envelope_report.with_reserves(summaries[main], summaries) if energy else summaries[main]
     Path(ns.json).parent.mkdir(parents=True, exist_ok=True)
     Path(ns.json).write_text(json.dumps(envelope_report.json_safe(summary), indent=1) + "\n")
     if ns.report:
         from .envelope_figures import write_figures
 
-        figures = figure_paths(ns.report)
-        write_figures(figures, spec, records, labels)
+        figures = figure_paths(ns.report, energy)
+        write_figures(figures, specs[main], records[main], labels[main], summary.get("reserves", ()))
         Path(ns.report).write_text(envelope_report.markdown(summary, figures, Path(ns.report).parent, ns.json))
     print(envelope_report.summary_text(summary, ns.json, ns.report))
-    return EXIT_FALSE_OK if summary["false_ok"]["count"] else 0
+    return EXIT_FALSE_OK if any(s["false_ok"]["count"] for s in summaries) else 0
 
 
 if __name__ == "__main__":

@@ -1,4 +1,5 @@
-"""Figures of an envelope sweep: coverage maps, path margin, and a replayed state's alpha paths (PNG).
+"""Figures of an envelope sweep: coverage maps, path margin, an --energy run's reserve trade-off, and a
+replayed state's alpha paths (PNG).
 
 Drawn on :class:`matplotlib.figure.Figure` objects (Agg canvas, no pyplot state), as the other
 figures of the project. Runway frame; angles in degrees, lengths in km.
@@ -19,7 +20,7 @@ from matplotlib.colors import Normalize
 from matplotlib.figure import Figure
 
 from .envelope import BoundResult, Branch, EnvelopeState, Label, SweepSpec
-from .envelope_report import METHOD, Columns
+from .envelope_report import COVERAGE_BAR, METHOD, Columns
 
 DPI = 120
 AIRSPEED_BANDS = 2
@@ -31,6 +32,7 @@ CELL_COUNTS = (4, 6, 8, 9, 10, 12, 15, 18, 20, 24)
 COVERAGE_MAP = colormaps["RdYlGn"].with_extremes(bad="0.85")
 ALPHA_MAP = colormaps["viridis"]
 HIST_BINS = 40
+LABEL_COLOURS = (("feasible", "tab:green"), ("marginal", "tab:orange"), ("infeasible", "0.5"))
 OUTCOMES = (
     ("OK and verified", "tab:green"),
     ("not OK, feasible", "tab:red"),
@@ -41,11 +43,14 @@ OUTCOMES = (
 
 
 def write_figures(paths: dict[str, Path], spec: SweepSpec, records: Sequence[dict[str, Any]],
-                  labels: Sequence[BoundResult]) -> None:
-    """The report's figures: ``paths['maps']`` and ``paths['margin']``."""
+                  labels: Sequence[BoundResult], reserves: Sequence[dict[str, Any]] = ()) -> None:
+    """The report's figures: ``paths['maps']`` and ``paths['margin']``; with ``paths['reserves']``, the trade-off
+    of the ``reserves`` rows (:func:`homotopy_guidance.envelope_report.reserve_rows`)."""
     cols = Columns.of(records, labels)
     maps_figure(paths["maps"], spec, cols)
-    margin_figure(paths["margin"], cols)
+    margin_figure(paths["margin"], cols, "downrange" if spec.energy is None else "L")
+    if "reserves" in paths:
+        reserve_figure(paths["reserves"], reserves)
 
 
 def _bands(low: float, high: float, n: int) -> list[tuple[float, float]]:
@@ -94,6 +99,7 @@ def maps_figure(path: Path | str, spec: SweepSpec, cols: Columns) -> None:
     speeds = _bands(*spec.range_of("airspeed"), AIRSPEED_BANDS)
     ratios = _bands(*spec.range_of("downrange_ratio"), RATIO_BANDS)
     cells = _cells(np.sum(cols.where(Label.FEASIBLE)) / (len(speeds) * len(ratios)))
+    ratio = "downrange/distance" if spec.energy is None else "E0 (z - arrival)/distance"
     edges = np.linspace(-180.0, 180.0, cells + 1)
     fig = Figure(figsize=(4.0 * len(ratios) + 1.2, 4.0 * len(speeds) + 1.4), dpi=DPI, layout="constrained")
     axes = fig.subplots(len(speeds), len(ratios), squeeze=False, sharex=True, sharey=True)
@@ -102,7 +108,7 @@ def maps_figure(path: Path | str, spec: SweepSpec, cols: Columns) -> None:
             mask = _in_band(cols.airspeed, sband, i == len(speeds) - 1) & _in_band(cols.ratio, rband,
                                                                                      j == len(ratios) - 1)
             _panel(axes[i, j], cols, mask, edges,
-                   f"airspeed {sband[0]:.0f}-{sband[1]:.0f} m/s, downrange/distance {rband[0]:.2f}-{rband[1]:.2f}")
+                   f"airspeed {sband[0]:.0f}-{sband[1]:.0f} m/s, {ratio} {rband[0]:.2f}-{rband[1]:.2f}")
     for ax in axes[-1, :]:
         ax.set_xlabel("bearing from the threshold (deg)")
     for ax in axes[:, 0]:
@@ -140,32 +146,64 @@ def _stacked(ax: Axes, values: np.ndarray, masks: list[np.ndarray], bins: np.nda
     ax.set_ylabel("states")
 
 
-def margin_figure(path: Path | str, cols: Columns) -> None:
-    """Histograms of the path margin downrange - D (km) and downrange / D, stacked by outcome."""
+def margin_figure(path: Path | str, cols: Columns, length: str = "downrange") -> None:
+    """Histograms of the path margin ``length`` - D (km) and ``length`` / D, stacked by outcome (``length``: the
+    downrange, or an --energy sweep's glide length available L)."""
     masks = _outcome_masks(cols)
     fig = Figure(figsize=(12.0, 4.6), dpi=DPI, layout="constrained")
     ax_m, ax_r = fig.subplots(1, 2)
     margin_km = cols.margin / 1e3
     _stacked(ax_m, margin_km, masks, _bins(margin_km, 0.0))
     ax_m.axvline(0.0, color="black", lw=1.0, ls="--")
-    ax_m.set_xlabel("path margin: downrange - D (km); left of the dashed line: below D")
+    ax_m.set_xlabel(f"path margin: {length} - D (km); left of the dashed line: below D")
     _stacked(ax_r, cols.margin_ratio, masks, _bins(cols.margin_ratio, 1.0))
     ax_r.axvline(1.0, color="black", lw=1.0, ls="--")
-    ax_r.set_xlabel("downrange / D")
+    ax_r.set_xlabel(f"{length} / D")
     ax_r.legend(fontsize="small")
     fig.suptitle(f"Path margin of the homotopy guidance's plans (method: {METHOD}); D: the bound's shortest path",
                  fontsize="medium")
     fig.savefig(path)
 
 
+def reserve_figure(path: Path | str, rows: Sequence[dict[str, Any]]) -> None:
+    """The reserve trade-off of an --energy run: states by label and "short by" plans, and the coverage of the
+    feasible states with its 95 % Wilson interval, against the reserve."""
+    rows = sorted(rows, key=lambda r: r["reserve"])
+    reserve = np.array([r["reserve"] for r in rows], dtype=float)
+    fig = Figure(figsize=(12.0, 4.6), dpi=DPI, layout="constrained")
+    ax_n, ax_c = fig.subplots(1, 2)
+    for label, colour in LABEL_COLOURS:
+        ax_n.plot(reserve, [r["labels"][label] for r in rows], marker="o", color=colour, label=f"{label} (bound)")
+    ax_n.plot(reserve, [r["short_of_energy"]["total"] for r in rows], marker="s", ls="--", color="tab:red",
+              label='INFEASIBLE "short by" (planner)')
+    ax_n.set_ylabel("states")
+    ax_n.legend(fontsize="small")
+    cover = 100.0 * np.array([r["coverage"]["fraction"] for r in rows], dtype=float)
+    low, high = (100.0 * np.array([r["coverage"]["wilson95"][k] for r in rows], dtype=float) for k in (0, 1))
+    error = np.maximum([cover - low, high - cover], 0.0)  # the interval's rounding at 0 or 100 %
+    ax_c.errorbar(reserve, cover, yerr=error, marker="o", capsize=4, color="tab:green",
+                  label="coverage of feasible states (95 % Wilson)")
+    ax_c.axhline(100.0 * COVERAGE_BAR, color="black", lw=1.0, ls="--", label=f"bar {COVERAGE_BAR:.1%}")
+    ax_c.set_ylabel("coverage (%)")
+    ax_c.legend(fontsize="small", loc="lower left")
+    for ax in (ax_n, ax_c):
+        ax.set_xlabel("reserve (m of height, glide.reserve)")
+        ax.set_xticks(reserve)
+        ax.grid(True, alpha=0.3)
+    fig.suptitle(f"Reserve against coverage of the homotopy guidance in glide mode (method: {METHOD})\n"
+                 f"the same {rows[0]['states'] if rows else 0} states at each reserve, labelled by the energy-aware "
+                 "bound", fontsize="medium")
+    fig.savefig(path)
+
+
 def _branch_axes(ax: Axes, branch: Branch, state: EnvelopeState) -> None:
     history = branch.result.history
-    scale = branch.distance / 1e3
+    scale, shift = branch.distance / 1e3, branch.final / 1e3  # the final point's frame -> the runway frame
     steps = history.shape[0] - 1 if history is not None else 0
     for k in range(steps + 1):
-        ax.plot(history[k, 0] * scale, history[k, 1] * scale, color=ALPHA_MAP(k / max(steps, 1)), lw=1.0)
+        ax.plot(history[k, 0] * scale - shift, history[k, 1] * scale, color=ALPHA_MAP(k / max(steps, 1)), lw=1.0)
     if branch.result.converged:
-        ax.plot(branch.result.x * scale, branch.result.y * scale, color="black", lw=1.6, label="solution")
+        ax.plot(branch.result.x * scale - shift, branch.result.y * scale, color="black", lw=1.6, label="solution")
     x0, y0, arrow = state.x / 1e3, state.y / 1e3, 0.08 * scale
     ax.annotate("", xy=(x0 + arrow * math.cos(state.heading), y0 + arrow * math.sin(state.heading)), xytext=(x0, y0),
                 arrowprops={"arrowstyle": "->", "color": "tab:blue"})
@@ -189,6 +227,7 @@ def alpha_path_figure(path: Path | str, state: EnvelopeState, branches: Sequence
     bar = fig.colorbar(ScalarMappable(Normalize(0.0, 1.0), ALPHA_MAP), ax=list(axes), shrink=0.8)
     bar.set_label("homotopy parameter alpha")
     fig.suptitle(f"Homotopy alpha path of envelope state {state.id} (method: {METHOD})\n"
-                 f"distance {state.distance:.0f} m, downrange {state.downrange:.0f} m, airspeed "
+                 f"distance {state.distance:.0f} m, {'downrange' if state.energy is None else 'glide length L'} "
+                 f"{state.downrange:.0f} m, airspeed "
                  f"{state.airspeed:.1f} m/s, bank0 {math.degrees(state.bank0):.1f} deg", fontsize="medium")
     fig.savefig(path)
