@@ -117,6 +117,10 @@ ARRIVAL_BAR = (-10.0, 20.0)
 """Gliding, the crossing height over the threshold is within these of ``runway.arrival_height`` (m)."""
 FIRST_TURN_BANK = math.radians(2.0)
 """'First turn': the side of the first bank command beyond this (rad)."""
+DEFAULT_SCENARIO = "downwind_right"
+"""The scenario flown without --scenario and without an initial state."""
+CUSTOM_SCENARIO = "straight_in"
+"""The scenario whose guidance (glide mode) an initial state given without --scenario is flown with."""
 POINT_MASS = "point_mass"
 JSBSIM = "jsbsim:"
 """Prefix of a JSBSim model name on the command line."""
@@ -641,7 +645,7 @@ def parse_args(args: list[str] | None) -> argparse.Namespace:
     for name, unit in (("x", "m east"), ("y", "m north"), ("heading", "rad ENU, the ground track"),
                        ("airspeed", "m/s"), ("altitude", "m")):
         p.add_argument(f"--{name}", type=float, help=f"initial {name} ({unit}); guidance as in --scenario "
-                       "(default downwind_right)")
+                       f"(default {CUSTOM_SCENARIO}: glide mode, so that the altitude counts)")
     p.add_argument("--model", default=POINT_MASS, help=f"{POINT_MASS} (default) or {JSBSIM}NAME, a JSBSim aircraft "
                    "flown engine out (e.g. jsbsim:c172p, jsbsim:c182)")
     p.add_argument("--jsbsim-root", help="a JSBSim root (aircraft/, engine/, systems/) with the --model aircraft")
@@ -688,7 +692,7 @@ def scenario_of(ns: argparse.Namespace) -> Scenario:
     custom = [ns.x, ns.y, ns.heading, ns.airspeed, ns.altitude]
     if any(v is None for v in custom) and not all(v is None for v in custom):
         raise ScenarioError("--x, --y, --heading, --airspeed and --altitude go together")
-    sc = load_scenario(ns.scenario or "downwind_right")
+    sc = load_scenario(ns.scenario or (CUSTOM_SCENARIO if ns.x is not None else DEFAULT_SCENARIO))
     if ns.x is not None:
         sc = sc.with_initial(InitialState(ns.x, ns.y, ns.altitude, ns.heading, ns.airspeed))
     if ns.wind is not None:
