@@ -412,3 +412,12 @@ def test_bad_command_lines(ros_env):
         assert len(proc.stderr.splitlines()) == 1, proc.stderr
     assert "ROS_DOMAIN_ID" in os.environ  # the test run is isolated too (conftest)
     assert Path(SCENARIO_DIR).is_dir()
+
+
+def test_an_initial_state_without_a_scenario_glides_so_the_altitude_counts():
+    """--x/--y/--heading/--airspeed/--altitude alone: straight_in's guidance (glide mode); nothing: downwind_right."""
+    custom = sim.scenario_of(sim.parse_args(["--x", "-3500", "--y", "1800", "--heading", "0.4", "--airspeed", "55",
+                                             "--altitude", "900"]))
+    assert custom.settings.guidance.downrange_mode == "glide" and custom.initial.altitude == 900.0
+    assert custom.settings == load_scenario(sim.CUSTOM_SCENARIO).settings
+    assert sim.scenario_of(sim.parse_args([])).name == sim.DEFAULT_SCENARIO == "downwind_right"
