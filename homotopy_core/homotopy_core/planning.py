@@ -182,14 +182,9 @@ def resize(problem: ApproachProblem, previous: Candidate, options: PlanOptions |
     """
     options = options or PlanOptions()
     bound = resize_bound(options)
-    reason = _invalid(problem, "auto")
-    if reason:
-        return PlanOutcome(SolveStatus.INVALID_INPUT, f"invalid problem data: {reason}", math.nan,
-                           linear_solve_bound=bound)
-    d = shortest_length(problem.x0, problem.y0, problem.psi0, problem.limits.radius)
-    if problem.rf < d:
-        return PlanOutcome(SolveStatus.INFEASIBLE, f"shortest flyable path D = {d:.6g} > downrange {problem.rf:.6g}",
-                           d, linear_solve_bound=bound)
+    d, refused = _screen(problem, "auto", bound)
+    if refused is not None:
+        return refused
     work = _Work(problem, options, record)
     prev = previous.result
     branch_psi0 = continued_branch(problem.psi0, guess_heading(prev, problem.rf, previous_scale), "auto")
@@ -311,20 +306,28 @@ def plan(problem: ApproachProblem, options: PlanOptions | None = None, *, turn: 
     """
     options = options or PlanOptions()
     bound = plan_bound(options, turn if turn in TURNS else "auto", previous is not None)
-    reason = _invalid(problem, turn)
-    if reason:
-        return PlanOutcome(SolveStatus.INVALID_INPUT, f"invalid problem data: {reason}", math.nan,
-                           linear_solve_bound=bound)
-    d = shortest_length(problem.x0, problem.y0, problem.psi0, problem.limits.radius)
-    if problem.rf < d:
-        return PlanOutcome(SolveStatus.INFEASIBLE, f"shortest flyable path D = {d:.6g} > downrange {problem.rf:.6g}",
-                           d, linear_solve_bound=bound)
+    d, refused = _screen(problem, turn, bound)
+    if refused is not None:
+        return refused
     work = _Work(problem, options, record)
     loops = extra_branches(problem.psi0, turns_that_fit(problem, d), turn) if options.extra_branches else []
     _solve_base(work, turn, previous, previous_scale, loops)
     if not work.found() and options.limits_inside:
         _solve_with_limits(work, turn)
     return _outcome(work, d, bound)
+
+
+def _screen(problem: ApproachProblem, turn: str, bound: int) -> tuple[float, PlanOutcome | None]:
+    """D, and the outcome without a solve if there is one: INVALID_INPUT for bad data, INFEASIBLE below D."""
+    reason = _invalid(problem, turn)
+    if reason:
+        return math.nan, PlanOutcome(SolveStatus.INVALID_INPUT, f"invalid problem data: {reason}", math.nan,
+                                     linear_solve_bound=bound)
+    d = shortest_length(problem.x0, problem.y0, problem.psi0, problem.limits.radius)
+    if problem.rf < d:
+        return d, PlanOutcome(SolveStatus.INFEASIBLE, f"shortest flyable path D = {d:.6g} > downrange "
+                              f"{problem.rf:.6g}", d, linear_solve_bound=bound)
+    return d, None
 
 
 def _invalid(problem: ApproachProblem, turn: str) -> str:
