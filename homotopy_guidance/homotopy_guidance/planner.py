@@ -15,6 +15,7 @@ wing down positive), so a left turn has negative bank: phi = -atan(kappa V**2 / 
 from __future__ import annotations
 
 import enum
+import gc
 import math
 import time
 from dataclasses import dataclass, field, replace
@@ -268,8 +269,13 @@ class Planner:
                                       limits_homotopy=hc.HomotopyOptions(steps=cfg.steps))
 
     def warm_up(self) -> None:
-        """Compile and exercise the solver at the configured size before real use (both methods)."""
+        """Compile and exercise the solver at the configured size before real use (both methods), then move
+        every object made so far out of the cyclic garbage collector's generations (``gc.freeze``): its full
+        passes then scan only what came after, not the modules and the compiled solver (a full pass over a
+        sweep worker's heap took 70-90 ms in the middle of a plan)."""
         hc.warm_up(self.cfg.nodes)
+        gc.collect()
+        gc.freeze()
 
     def solve_bound(self, turn: str = "", warm: bool = True) -> int:
         """Most linear solves of one :meth:`plan`, known before solving."""
