@@ -68,8 +68,9 @@ def path() -> dict[str, np.ndarray]:
     return _reference()
 
 
-def _check(path: dict[str, np.ndarray], **override) -> Verification:
-    arrays = {name: override.pop(name, path[name]) for name in ("s", "x", "y", "psi", "kappa", "u", "bank")}
+def _arguments(path: dict[str, np.ndarray], **override) -> tuple[list, dict]:
+    """verify_path's arrays and options for ``path`` (ending where it ends), with ``override``."""
+    arrays = [override.pop(name, path[name]) for name in ("s", "x", "y", "psi", "kappa", "u", "bank")]
     end = (float(path["x"][-1]), float(path["y"][-1]), float(path["psi"][-1]))
     options = {
         "start": START,
@@ -79,7 +80,12 @@ def _check(path: dict[str, np.ndarray], **override) -> Verification:
         "max_bank": MAX_BANK,
         "max_roll_rate": MAX_ROLL_RATE,
     } | override
-    return verify_path(*arrays.values(), **options)
+    return arrays, options
+
+
+def _check(path: dict[str, np.ndarray], **override) -> Verification:
+    arrays, options = _arguments(path, **override)
+    return verify_path(*arrays, **options)
 
 
 def test_accepts_a_finely_integrated_clothoid_arc_clothoid_path(path) -> None:
@@ -315,17 +321,7 @@ def test_lists_and_arrays_give_the_same_verification(path) -> None:
 def test_cheap_enough_for_every_plan(path) -> None:
     """Best of 20 passes over 100 calls at n = 101 (the planner's nodes = 100); ~30-40 us measured."""
     idx = np.linspace(0, SAMPLES - 1, 101).round().astype(int)
-    short = {name: values[idx] for name, values in path.items()}
-    end = (float(short["x"][-1]), float(short["y"][-1]), float(short["psi"][-1]))
-    arrays = [short[name] for name in ("s", "x", "y", "psi", "kappa", "u", "bank")]
-    options = {
-        "start": START,
-        "end": end,
-        "length": LENGTH,
-        "airspeed": V,
-        "max_bank": MAX_BANK,
-        "max_roll_rate": MAX_ROLL_RATE,
-    }
+    arrays, options = _arguments({name: values[idx] for name, values in path.items()})
     best = math.inf
     for _ in range(20):
         t0 = time.perf_counter()
