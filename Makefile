@@ -75,9 +75,13 @@ soak: setup
 # JSBSim: every bundled scenario flown engine out on the c172p and the c182 (homotopy_guidance_sim
 # --model jsbsim:NAME, lock-step with the node), a wind and a sensor-noise flight; writes
 # docs/jsbsim.md (one table, the autopilot's gains and roll steps) and docs/jsbsim/*.png. ~3 min.
-.PHONY: jsbsim
+.PHONY: jsbsim jsbsim-mc
 jsbsim: setup
 	$(ACTIVATE) && python -m homotopy_guidance.jsbsim_report --out docs/jsbsim.md
+
+# JSBSim Monte Carlo: 50 seeded engine-out glides over the envelope (docs/jsbsim_mc.md; ~15 min).
+jsbsim-mc: setup
+	$(ACTIVATE) && python -m homotopy_guidance.jsbsim_mc --flights 50 --seed 1 --out docs/jsbsim_mc.md
 
 # Envelope: the certification sweep (homotopy_guidance_envelope, docs/envelope.md) on a Dask LocalCluster of
 # both cores: every sampled state planned by the node's planner, every OK plan verified, coverage and false OKs,

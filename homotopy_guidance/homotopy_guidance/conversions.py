@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import array
 import math
+from collections.abc import Mapping
 
 import numpy as np
 from builtin_interfaces.msg import Time
@@ -209,8 +210,9 @@ def _number(value: float, fmt: str) -> str:
 
 
 def diagnostics(name: str, stamp: Time, cmd: Command, attempt: Plan | None, input_age: float,
-                rejections: int, last_rejection: str) -> DiagnosticArray:
-    """DiagnosticArray with one status: level from the command status, planner details as values."""
+                rejections: int, last_rejection: str, more: Mapping[str, str] | None = None) -> DiagnosticArray:
+    """DiagnosticArray with one status: level from the command status, planner details as values, then
+    ``more`` (the guidance's path following and glide estimate)."""
     status = DiagnosticStatus(level=DIAGNOSTIC_LEVELS[cmd.status], name=f"{name}: guidance", hardware_id=name)
     status.message = cmd.status.name if cmd.status is not Status.INVALID_INPUT else f"INVALID_INPUT: {last_rejection}"
     values = {
@@ -228,10 +230,12 @@ def diagnostics(name: str, stamp: Time, cmd: Command, attempt: Plan | None, inpu
         "turn": str(attempt.turn_direction) if attempt else "0",
         "downrange [m]": _number(attempt.downrange, ".1f") if attempt else "nan",
         "cross track [m]": _number(cmd.cross_track, ".1f"),
+        "correction [deg]": _number(math.degrees(cmd.correction), ".2f"),
         "input age [s]": _number(input_age, ".3f"),
         "rejections": str(rejections),
         "last rejection": last_rejection,
     }
+    values.update(more or {})
     status.values = [KeyValue(key=k, value=v) for k, v in values.items()]
     msg = DiagnosticArray(status=[status])
     msg.header.stamp = stamp

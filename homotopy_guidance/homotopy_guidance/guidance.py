@@ -2,6 +2,30 @@
 
 Thread-safe: the node's planning thread calls :meth:`Guidance.plan` while its executor thread
 calls :meth:`Guidance.accept` and :meth:`Guidance.command`. No ROS import.
+
+**Replanning policy** (one place; parameters in brackets):
+
+- *When to replan* (:meth:`Guidance.due`): at once without a plan in force; then from the latest
+  state ``replan_period`` after the last plan, or at once when the aircraft is farther than
+  ``replan_deviation`` from the plan in force.
+- *When to stop* (capture, :meth:`Guidance.captured`): no replan once the aircraft is on the plan
+  in force's stabilised final, within ``guidance.capture_time`` of flight to its end, or below
+  ``final.min_height``, while within :data:`CAPTURE_CORRIDOR` x ``replan_deviation`` of the plan.
+  The plan in force and the path following carry it in: a replan there could only add turns near
+  the ground, and one that fails would leave nothing better.
+- *What a failed replan leaves in force*: the plan in force (an OK plan, or a best-effort path when
+  short of energy) stays; the commands carry the failed attempt's status.
+- *What the command does then*: the same as ever, the plan's feed-forward bank at the aircraft's
+  progress plus the path following's bounded correction of the error
+  (:class:`~homotopy_guidance.following.PathFollower`; ``guidance.l1_period``,
+  ``guidance.l1_damping``, ``guidance.max_correction``), within ``limits.max_bank`` (5 deg below
+  ``final.min_height``) and ``limits.max_roll_rate``. Wings level only without any plan, or on
+  STALE input.
+- *Turn branch*: a replan keeps the branch in force (the candidate nearest what remains of the plan
+  in force: turn direction, side of an S-turn) unless another cuts the cost by more than
+  ``guidance.branch_hysteresis`` (:func:`~homotopy_guidance.planner.prefer_branch`).
+- *Glide*: plans use the online estimate of E0 from the flown descent
+  (:class:`~homotopy_guidance.glide_estimate.GlideEstimator`; ``glide.*``) in glide mode.
 """
 
 from __future__ import annotations
@@ -11,13 +35,21 @@ import threading
 from collections.abc import Callable
 from dataclasses import replace
 
-from .config import Settings, same_geometry
-from .planner import Command, Plan, Planner, StateSample, Status, progress, state_reason
+from .config import GuidanceConfig, Settings, same_geometry
+from .energy import GlideModel
+from .following import FollowingParams, PathFollower
+from .glide_estimate import GlideEstimateParams, GlideEstimator
+from .planner import Command, Plan, Planner, StateSample, Status, progress, speed, state_reason
 
 CLOCK_RACE = 0.05
 """Seconds by which a state may seem received after the time a command or diagnostics is computed for,
 without that counting as the clock going back (two callbacks' clock readings, sub-millisecond apart;
 a restarted bag or simulation jumps back by far more)."""
+
+
+CAPTURE_CORRIDOR = 4.0
+"""Capture holds within this many times ``replan_deviation`` of the plan in force: the path following brings
+the aircraft back from there (a 200 m step settles in ~23 s, docs/following.md); farther, a new plan is due."""
 
 
 class Guidance:
@@ -50,6 +82,10 @@ class Guidance:
         self._planned_at = -math.inf
         self._geometry = 0
         """Count of runway or downrange changes: a plan begun under an earlier count is not put in force."""
+        self.follower = PathFollower(following_params(planner.cfg))
+        self.estimator = GlideEstimator(estimate_params(planner.cfg))
+        self._commanded_at = math.nan
+        """Time of the last committed command (the rate limit's dt)."""
 
     def accept(self, s: StateSample, now: float) -> str:
         """Take a state sample; returns the rejection reason ('' if accepted)."""
@@ -64,6 +100,7 @@ class Guidance:
                 return reason
             self.latest, self.received_at = s, now
             self.latest_rejected = False
+            self.estimator.update(s.stamp, s.x, s.y, s.z, s.airspeed, s.bank)
             return ""
 
     def reject(self, reason: str) -> str:
@@ -100,6 +137,8 @@ class Guidance:
             self.planner = planner
             self.replan_period = replan_period
             self.input_timeout = input_timeout
+            self.follower.params = following_params(planner.cfg)
+            self.estimator.params = estimate_params(planner.cfg)
 
     def due(self, now: float) -> StateSample | None:
         """The sample to plan from now, or None (fresh input and a reason to replan needed)."""
@@ -107,9 +146,29 @@ class Guidance:
             s, plan = self.latest, self.plan_in_force
             if s is None or s is self._planned_sample or self._stale(now):
                 return None
-            if plan is None or not 0.0 <= now - self._planned_at < self.replan_period:
-                return s  # no plan, the period is over, or the clock went back
+            if plan is None:
+                return s
+            if self._captured(s, plan):
+                return None
+            if not 0.0 <= now - self._planned_at < self.replan_period:
+                return s  # the period is over, or the clock went back
             return s if progress(plan, s.x, s.y)[2] > self.planner.cfg.replan_deviation else None
+
+    def captured(self) -> bool:
+        """Whether replanning has stopped (module docstring: capture) for the latest state."""
+        with self._lock:
+            s, plan = self.latest, self.plan_in_force
+            return s is not None and plan is not None and self._captured(s, plan)
+
+    def _captured(self, s: StateSample, plan: Plan) -> bool:
+        """Capture (module docstring), for an aircraft within CAPTURE_CORRIDOR x replan_deviation of the plan
+        (one far from it, e.g. a restarted simulation, is planned for again)."""
+        cfg = self.planner.cfg
+        _, remaining, off = progress(plan, s.x, s.y)
+        if not off <= CAPTURE_CORRIDOR * cfg.replan_deviation:
+            return False
+        return (s.z - cfg.runway_elevation < cfg.final_min_height or remaining <= plan.final_length
+                or remaining <= cfg.capture_time * speed(s, cfg))
 
     def plan(self, s: StateSample, now: float) -> Plan:
         """Plan from ``s`` (slow: call from a worker); the plan is put in force if OK, or if it is the
@@ -117,7 +176,8 @@ class Guidance:
         with self._lock:
             previous, planner, geometry = self.plan_in_force, self.planner, self._geometry
             self._planned_sample, self._planned_at = s, now
-        p = planner.plan(s, previous)
+            ratio = self.estimator.glide_ratio
+        p = planner.with_glide_ratio(ratio).plan(s, previous)
         with self._lock:
             if geometry != self._geometry:
                 return p  # made for the runway or downrange before a change
@@ -126,8 +186,9 @@ class Guidance:
                 self.plan_in_force = p
         return p
 
-    def command(self, now: float) -> Command:
-        """Bank command now: the plan's, or wings level when input is stale or no plan exists.
+    def command(self, now: float, commit: bool = True) -> Command:
+        """Bank command now: the path following of the plan in force, or wings level when input is stale
+        or no plan exists. ``commit=False`` (diagnostics): the same without moving the rate limit's state.
 
         Status, by priority: STALE (wings level) when the input is older than input_timeout;
         INVALID_INPUT when the latest received sample was rejected (still following the plan
@@ -136,15 +197,45 @@ class Guidance:
         """
         with self._lock:
             s, plan, attempt = self.latest, self.plan_in_force, self.last_attempt
-            stale, rejected, planner = self._stale(now), self.latest_rejected, self.planner
-        if s is not None and stale:
-            return Command(Status.STALE, 0.0, 0.0, math.nan)
-        c = planner.command(plan, s)
-        if rejected:
+            stale, rejected, cfg = self._stale(now), self.latest_rejected, self.planner.cfg
+            c = self._follow(plan, s, cfg, now, commit) if not stale else None
+            if stale and commit:
+                self.follower.reset(0.0)
+                self._commanded_at = now
+        if c is None:
+            c = Command(Status.STALE if s is not None else Status.NO_PLAN, 0.0, 0.0, math.nan)
+        if rejected and c.status is not Status.STALE:
             return replace(c, status=Status.INVALID_INPUT)
         if c.status is Status.OK and attempt is not None and not attempt.ok:
             return replace(c, status=attempt.status)
         return c
+
+    def _follow(self, plan: Plan | None, s: StateSample | None, cfg: GuidanceConfig, now: float,
+                commit: bool) -> Command:
+        """The path follower's command on the plan in force (NO_PLAN, wings level, without one); under the lock."""
+        follower = self.follower
+        previous = follower.previous
+        if plan is None or not plan.flyable or s is None:
+            if commit:
+                follower.reset(0.0)
+                self._commanded_at = now
+            return Command(Status.NO_PLAN, 0.0, 0.0, math.nan)
+        dt = now - self._commanded_at if math.isfinite(self._commanded_at) else 0.0
+        low = s.z - cfg.runway_elevation < cfg.final_min_height
+        f = follower.command(plan, s.x, s.y, s.heading, speed(s, cfg), dt, low)
+        if commit:
+            self._commanded_at = now
+        else:
+            follower.previous = previous
+        return Command(Status.OK, f.bank, f.bank_rate, max(f.error.remaining, 0.0), f.error.cross_track,
+                       plan.height_margin, f.correction)
+
+    def diagnostic_values(self) -> dict[str, str]:
+        """The path following's and the glide estimate's key-values for /diagnostics."""
+        with self._lock:
+            return {**self.estimator.diagnostics(), "captured": str(
+                self.latest is not None and self.plan_in_force is not None
+                and self._captured(self.latest, self.plan_in_force)).lower()}
 
     def input_age(self, now: float) -> float:
         """Seconds since the latest accepted state (0 for one received a moment 'after' ``now``: see _age)."""
@@ -160,6 +251,18 @@ class Guidance:
     def _stale(self, now: float) -> bool:
         """Input older than input_timeout, or received 'after' now (the clock went back)."""
         return not 0.0 <= self._age(now) <= self.input_timeout
+
+
+def following_params(cfg: GuidanceConfig) -> FollowingParams:
+    """The path follower's parameters from a configuration."""
+    return FollowingParams(cfg.l1_period, cfg.l1_damping, cfg.max_correction, cfg.max_bank, cfg.max_roll_rate)
+
+
+def estimate_params(cfg: GuidanceConfig) -> GlideEstimateParams:
+    """The glide estimator's parameters from a configuration (weight 0 in fixed mode: no glide to plan)."""
+    weight = cfg.estimate_weight if cfg.downrange_mode == "glide" else 0.0
+    return GlideEstimateParams(GlideModel(cfg.glide_ratio, cfg.induced_share), weight, cfg.worse_time_constant,
+                               cfg.better_time_constant)
 
 
 def build_guidance(settings: Settings, note: Callable[[str], None] | None = None) -> Guidance:

@@ -56,7 +56,9 @@ class Run:
 
 EXTRA = (Run("downwind_right", "c172p", ("--wind=-5,0",), "wind", "a 5 m/s wind from the east (a headwind on final)"),
          Run("downwind_right", "c172p", ("--noise", "2,0.5,0.5,0.5", "--latency", "0.1", "--seed", "1"), "sensors",
-             "sensor noise (1 sigma: 2 m, 0.5 deg, 0.5 m/s, 0.5 deg) and 0.1 s of latency, seed 1"))
+             "sensor noise (1 sigma: 2 m, 0.5 deg, 0.5 m/s, 0.5 deg) and 0.1 s of latency, seed 1"),
+         *(Run(s, m, ("--glide-error", "0.1"), "optimistic", "glide_ratio 10 % above what the aircraft glides (the "
+               "online estimate absorbs it)") for s in ("straight_in", "downwind_right") for m in MODELS))
 AGAIN = Run("downwind_right", "c172p")
 """Flown a second time: the lock-step makes it the same flight."""
 
@@ -288,7 +290,7 @@ bank the other way). Every time is flight time from the start, one clock.
 What the energy planning changed, and what is left (what the runs show):
 
 - The plans count what a turn costs (`glide.induced_share`, E(phi) below) and end 15 m
-  (`runway.arrival_height`) plus the 20 m reserve (`glide.reserve`) over the threshold on a 500 m
+  (`runway.arrival_height`) plus the 10 m reserve (`glide.reserve`) over the threshold on a 500 m
   stabilised final. The model's sink beyond the planner's model comes out of the reserve: the
   flights that crossed did so {above} above the arrival height (the bar: -10 m / +20 m).
 - The guidance is given the reference point's (the CG's) height; the lowest gear point hangs below

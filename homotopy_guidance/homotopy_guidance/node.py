@@ -336,8 +336,9 @@ class GuidanceNode(Node):
         if g is None:
             return
         t = now.nanoseconds * 1e-9
-        msg = conversions.diagnostics(self.get_fully_qualified_name(), now.to_msg(), g.command(t), g.last_attempt,
-                                      g.input_age(t), g.rejections, g.last_rejection)
+        msg = conversions.diagnostics(self.get_fully_qualified_name(), now.to_msg(), g.command(t, commit=False),
+                                      g.last_attempt, g.input_age(t), g.rejections, g.last_rejection,
+                                      g.diagnostic_values())
         self._diagnostics_pub.publish(msg)
 
     def _on_plan_approach(self, request: PlanApproach.Request,

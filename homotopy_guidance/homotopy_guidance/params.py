@@ -138,8 +138,26 @@ PARAMS: tuple[Param, ...] = (
           "aircraft (a light single glides at 9-10)", 1.0, 100.0, field="glide_ratio"),
     Param("glide.induced_share", 0.5, "-", "f: induced share of the drag; a bank phi costs E0 / (1 + f tan^2 phi)",
           0.0, 1.0, field="induced_share"),
-    Param("glide.reserve", 20.0, "m", "height kept for model error and path following, not spent on path length",
+    Param("glide.reserve", 10.0, "m", "height kept for model error and path following, not spent on path length",
           0.0, 1000.0, field="reserve"),
+    Param("glide.estimate_weight", 1.0, "-", "w: plans use glide_ratio + w (estimate - glide_ratio), the estimate "
+          "of E0 from the flown descent (0: the parameter only)", 0.0, 1.0, field="estimate_weight"),
+    Param("glide.worse_time_constant", 5.0, "s", "time constant with which the estimate adopts a worse glide",
+          0.1, 10000.0, field="worse_time_constant"),
+    Param("glide.better_time_constant", 120.0, "s", "time constant with which the estimate adopts a better glide "
+          "(arriving high is recoverable, short is not)", 0.1, 10000.0, field="better_time_constant"),
+    Param("guidance.l1_period", 14.0, "s", "T: period of the path following's error response (L1 law)",
+          1.0, 600.0, field="l1_period"),
+    Param("guidance.l1_damping", 0.9, "-", "zeta: damping ratio of the path following's error response",
+          0.1, 5.0, field="l1_damping"),
+    Param("guidance.max_correction", math.radians(10.0), "rad", "largest bank the path following adds to the "
+          "plan's", 0.001, 1.39, field="max_correction"),
+    Param("guidance.capture_time", 30.0, "s", "no replan within this flight time of the threshold, nor on the "
+          "plan's final: the plan in force and the path following carry the aircraft in", 0.0, 3600.0,
+          field="capture_time"),
+    Param("guidance.branch_hysteresis", 0.2, "-", "a replan changes turn direction only if that cuts the cost by "
+          "more than this share (or the direction in force has no verified plan)", 0.0, 1.0,
+          field="branch_hysteresis"),
     Param("final.length", 500.0, "m", "stabilised final: the plan ends this far before the threshold on the "
           "centreline, then flies it straight and wings level", 0.0, 20000.0, field="final_length"),
     Param("final.min_height", 60.0, "m", "below this height above the runway no new plan (and so no turn) is made",

@@ -140,9 +140,11 @@ class Command:
     bank_rate: float
     remaining_downrange: float
     cross_track: float = math.nan
-    """Distance from the plan (m)."""
+    """Offset from the plan at the aircraft's progress (m, + left of the path)."""
     height_margin: float = math.nan
     """The plan in force's height margin (m of height; + = surplus)."""
+    correction: float = 0.0
+    """The path following's bank correction in ``bank_angle`` (rad, REP-103)."""
 
 
 def state_reason(s: StateSample, cfg: GuidanceConfig) -> str:
@@ -184,6 +186,35 @@ def downrange_for(s: StateSample, cfg: GuidanceConfig, previous: Plan | None) ->
     if previous is not None and previous.ok:
         return progress(previous, s.x, s.y)[1]
     return cfg.downrange_length
+
+
+BRANCH_SAMPLES = 21
+"""Points at equal shares of the length at which a candidate is compared with the plan in force."""
+
+
+def path_distance(a: tuple[np.ndarray, np.ndarray, np.ndarray], b: tuple[np.ndarray, np.ndarray, np.ndarray]) -> float:
+    """Mean distance between two paths ``(arc, x, y)`` at :data:`BRANCH_SAMPLES` equal shares of their lengths."""
+    share = np.linspace(0.0, 1.0, BRANCH_SAMPLES)
+    (sa, xa, ya), (sb, xb, yb) = a, b
+    at_a, at_b = sa[0] + share * (sa[-1] - sa[0]), sb[0] + share * (sb[-1] - sb[0])
+    dx = np.interp(at_a, sa, xa) - np.interp(at_b, sb, xb)
+    dy = np.interp(at_a, sa, ya) - np.interp(at_b, sb, yb)
+    return float(np.mean(np.hypot(dx, dy)))
+
+
+def prefer_branch(outcome: hc.PlanOutcome, reference: tuple[np.ndarray, np.ndarray, np.ndarray] | None,
+                  hysteresis: float) -> hc.PlanOutcome:
+    """``outcome`` with the candidate within the limits nearest the plan in force first (``reference``: what
+    remains of it, ``(arc, x, y)`` in the problem's frame and unit; None: no plan in force), unless the cheapest
+    candidate cuts its cost by more than ``hysteresis`` (a share). So a replan changes branch (turn direction,
+    side of an S-turn) for a real gain only, or when the branch in force has no candidate within the limits."""
+    within = [c for c in outcome.candidates if c.within_limits]
+    if reference is None or len(within) < 2:
+        return outcome
+    same = min(within, key=lambda c: path_distance((c.result.r, c.result.x, c.result.y), reference))
+    if same is within[0] or not (hysteresis >= 1.0 or (1.0 - hysteresis) * same.result.cost <= within[0].result.cost):
+        return outcome
+    return replace(outcome, candidates=(same, *(c for c in outcome.candidates if c is not same)))
 
 
 def progress(plan: Plan, x: float, y: float) -> tuple[float, float, float]:
@@ -256,7 +287,9 @@ class Planner:
     planner's path D (1 + :data:`BEST_EFFORT_EXCESS`) long, else the shortest geometric one, never a
     loop). On the final (closer to the threshold along the centreline than ``final.length``, near it and
     heading along the runway: :meth:`_on_final`) the plan in force is kept: a replan there would spend
-    a surplus in S-turns near the ground. Below ``final.min_height`` no new plan is made.
+    a surplus in S-turns near the ground. Below ``final.min_height`` no new plan is made. A replan keeps
+    the branch of the plan in force unless another is cheaper by ``guidance.branch_hysteresis``
+    (:func:`prefer_branch`).
     """
 
     def __init__(self, cfg: GuidanceConfig) -> None:
@@ -276,6 +309,10 @@ class Planner:
         hc.warm_up(self.cfg.nodes)
         gc.collect()
         gc.freeze()
+
+    def with_glide_ratio(self, ratio: float) -> Planner:
+        """This planner with E0 = ``ratio`` (the online estimate's; every other setting and the warm-up kept)."""
+        return self if ratio == self.cfg.glide_ratio else Planner(replace(self.cfg, glide_ratio=ratio))
 
     def solve_bound(self, turn: str = "", warm: bool = True) -> int:
         """Most linear solves of one :meth:`plan`, known before solving."""
@@ -311,6 +348,7 @@ class Planner:
             outcome = hc.plan(problem, self.options, turn=turn,
                               previous=hc.Candidate(previous.result, previous.stage, "") if warm else None,
                               previous_scale=previous.length / self._unit(s) if warm else 1.0)
+            outcome = prefer_branch(outcome, self._remaining(s, previous), self.cfg.branch_hysteresis)
             if goal.gliding:
                 problem, outcome, goal = self._balance(s, goal, problem, outcome, turn)
             return self._choose(s, goal, problem, outcome, turn, t0)
@@ -337,6 +375,20 @@ class Planner:
         xr, yr = (float(v) for v in frame.to_runway(s.x, s.y))
         heading = abs(float(wrap_angle(frame.heading_to_runway(s.heading))))
         return -final <= xr <= 0.0 and abs(yr) <= ON_FINAL_CORRIDOR * final and heading <= ON_FINAL_HEADING
+
+    def _remaining(self, s: StateSample, previous: Plan | None) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+        """What remains of an OK plan in force from the state's progress to its final point, ``(arc, x, y)`` in
+        the frame and unit of :meth:`problem` (None without one)."""
+        if previous is None or not previous.ok:
+            return None
+        start, unit = progress(previous, s.x, s.y)[0], self._unit(s)
+        keep = (previous.arc_length > start) & (previous.arc_length <= previous.downrange - previous.final_length)
+        if np.count_nonzero(keep) < 2:
+            return None
+        xr, yr = self.cfg.threshold.to_runway(previous.x[keep], previous.y[keep])
+        final = energy.final_length(*(float(v) for v in self.cfg.threshold.to_runway(s.x, s.y)), self.cfg.final_length)
+        arc = previous.arc_length[keep]
+        return (arc - arc[0]) / unit, (np.asarray(xr) + final) / unit, np.asarray(yr) / unit
 
     def _shortest_goal(self, s: StateSample, goal: Goal) -> Goal:
         """``goal`` with the length D to the final point plus :data:`BEST_EFFORT_EXCESS`, not the energy's, and
@@ -543,21 +595,4 @@ class Planner:
     def _failed(self, s: StateSample, status: Status, reason: str, t0: float) -> Plan:
         return Plan(
             status=status, message=reason, frame_id=s.frame_id, stamp=s.stamp, solve_time=time.perf_counter() - t0
-        )
-
-    def command(self, plan: Plan | None, s: StateSample | None) -> Command:
-        """Bank command from the plan in force at the state's progress; wings level without one.
-
-        The values are clamped to the configured limits, so they are always finite and
-        within ``max_bank`` / ``max_roll_rate``.
-        """
-        if plan is None or not plan.flyable or s is None:
-            return Command(Status.NO_PLAN, 0.0, 0.0, math.nan)
-        arc, remaining, off = progress(plan, s.x, s.y)
-        bank = float(np.interp(arc, plan.arc_length, plan.bank_angle))
-        rate = float(np.interp(arc, plan.arc_length, plan.bank_rate))
-        lim_b, lim_r = self.cfg.max_bank, self.cfg.max_roll_rate
-        return Command(
-            Status.OK, min(max(bank, -lim_b), lim_b), min(max(rate, -lim_r), lim_r), max(remaining, 0.0), off,
-            plan.height_margin,
         )

@@ -140,8 +140,8 @@ def _offline_command(guidance: Guidance, rec: Record, out: OutputBag | None, tic
 
 
 def _diagnostics(name: str, g: Guidance, now: float) -> Any:  # noqa: ANN401 -- an rclpy message
-    return conversions.diagnostics(name, conversions.to_stamp(now), g.command(now), g.last_attempt, g.input_age(now),
-                                   g.rejections, g.last_rejection)
+    return conversions.diagnostics(name, conversions.to_stamp(now), g.command(now, commit=False), g.last_attempt,
+                                   g.input_age(now), g.rejections, g.last_rejection, g.diagnostic_values())
 
 
 def _write(out: OutputBag | None, topic: str, t_ns: int, msg: Any) -> None:

@@ -44,8 +44,9 @@ The result: the crossing (lateral offset, track error, height of the lowest poin
 runway, airspeed) or the touchdown point or the stall; the bank and roll rate flown against the
 commanded ones; the plans by status; the engine (not running, thrust never positive: the maximum
 over the flight) and the bank commands. The bar: the threshold crossed with |lateral| <= 10 m,
-|track error| <= 2 deg, |bank| <= ``limits.max_bank`` all the way (flown and commanded), and at
-least one plan OK.
+|track error| <= 2 deg, |bank| <= ``limits.max_bank`` all the way (flown and commanded), at
+least one plan OK, no failed replan within ``guidance.capture_time`` of the end and no bank command
+beyond 5 deg below ``final.min_height`` (the path-following issue's final phase).
 
 Exit codes: 0 the bar is met, 1 it is not (a touchdown short or a stall never meets it), 2 errors:
 a bad scenario or command line (wrong parameter types or ranges, as the replay's ``--params``; an
@@ -79,6 +80,7 @@ from homotopy_guidance.aircraft import Aircraft, Environment, FlightState, Initi
 from homotopy_guidance.bags import AIRCRAFT_STATE, OutputBag, qos
 from homotopy_guidance.config import GuidanceConfig
 from homotopy_guidance.flight_figure import Profile, flight_figure
+from homotopy_guidance.following import LOW_HEIGHT_BANK
 from homotopy_guidance.frames import GeodeticPoint, RunwayFrame, course_to_true_heading, wrap_angle
 from homotopy_guidance.lockstep import NS, RECORD_DEPTH, Link, LiveError, LockStep
 from homotopy_guidance.outputs import OutputError, check_output_path, check_report_path
@@ -377,7 +379,7 @@ def fly(lock: LockStep, sc: Scenario, aircraft: Aircraft, speed: float,
 
 def _command(lock: LockStep, flight: Flight, t_ns: int) -> tuple[float, float]:
     """The clock to ``t_ns``; the node's command of that tick (checked against the mirror's), or the last one."""
-    expected = conversions.bank_command(lock.mirror.guidance.command(t_ns / NS), conversions.ns_to_stamp(t_ns), "")
+    expected = conversions.bank_command(lock.mirror.guidance.command(t_ns * 1e-9), conversions.ns_to_stamp(t_ns), "")
     if not lock.clock(t_ns):
         flight.missed_commands += 1
         last = lock.link.commands[-1] if lock.link.commands else None
@@ -443,13 +445,31 @@ def result(flight: Flight, sc: Scenario, changed: dict[str, Any] | None = None) 
         "sensors": vars(sc.sensors), "bank_commands": flight.commands, "missed_commands": flight.missed_commands,
         "lockstep_mismatches": flight.mismatches,
     }
+    out.update(final_phase(flight, g))
     out["arrival_bar_m"] = arrival_bar(g)
     height_ok = out["arrival_bar_m"] is None or (
         crossing is not None and out["arrival_bar_m"][0] <= out["height_at_threshold_m"] <= out["arrival_bar_m"][1])
     out["meets_bar"] = bool(crossing is not None and abs(crossing["lateral"]) <= LATERAL_BAR
                             and abs(out["track_error_deg"]) <= HEADING_BAR_DEG and height_ok
-                            and flown <= g.max_bank and commanded <= g.max_bank and statuses.get("OK", 0) > 0)
+                            and flown <= g.max_bank and commanded <= g.max_bank and statuses.get("OK", 0) > 0
+                            and out["failed_replans_final"] == 0
+                            and out["max_bank_command_low_deg"] <= math.degrees(LOW_HEIGHT_BANK) + 1e-9)
     return out
+
+
+def final_phase(flight: Flight, g: GuidanceConfig) -> dict[str, Any]:
+    """The final phase's figures: failed replans within ``guidance.capture_time`` of the flight's end, and the
+    largest bank flown and commanded below ``final.min_height``."""
+    plans = [(conversions.to_seconds(p.header.stamp) - T0, p.status) for p in flight.plans]
+    failed = sum(status != Status.OK for t, status in plans if t >= flight.end_time - g.capture_time)
+    truth = flight.truth
+    times = np.array([s.t for s in truth])
+    heights = np.array([s.z for s in truth]) - g.runway_elevation
+    rows = np.array(flight.bank) if flight.bank else np.zeros((0, 5))
+    low = np.interp(rows[:, 0], times, heights) < g.final_min_height if len(times) else np.zeros(0, bool)
+    return {"failed_replans_final": int(failed),
+            "max_bank_low_deg": math.degrees(float(np.max(np.abs(rows[low, 1]), initial=0.0))),
+            "max_bank_command_low_deg": math.degrees(float(np.max(np.abs(rows[low, 2]), initial=0.0)))}
 
 
 def arrival_bar(g: GuidanceConfig) -> tuple[float, float] | None:
@@ -628,6 +648,19 @@ def model_for(sc: Scenario, model: str, root: str | None, note: Callable[[str], 
     return Model(aircraft, flown, changed)
 
 
+def with_glide_error(model: Model, error: float) -> Model:
+    """``model`` with the guidance's ``glide_ratio`` (1 + ``error``) times what the aircraft glides: a book
+    value ``error`` optimistic (> 0) or pessimistic (< 0). The aircraft flies as before; the online glide
+    estimate has to find it out. ScenarioError in fixed mode (no glide to plan)."""
+    g = model.scenario.settings.guidance
+    if error == 0.0:
+        return model
+    if g.downrange_mode != "glide" or not -1.0 < error <= 10.0:
+        raise ScenarioError(f"--glide-error {error:g}: needs glide mode and a value in (-1, 10]")
+    flown, changed = model.scenario.in_glide(g.glide_ratio * (1.0 + error))
+    return replace(model, scenario=flown, changed={**model.changed, **changed})
+
+
 def check_start(model: Model) -> None:
     """ScenarioError if the aircraft cannot start the scenario (in the ground, below the stall speed, a
     wind it cannot fly the track in): found before the node is started."""
@@ -663,6 +696,8 @@ def parse_args(args: list[str] | None) -> argparse.Namespace:
                    "scenario's, else 0)")
     p.add_argument("--self-test", action="store_true", help="JSBSim: print the 20 deg bank step responses of the "
                    "model's autopilot against the bar (no node, no flight)")
+    p.add_argument("--glide-error", type=float, default=0.0, help="the guidance's glide_ratio this share above "
+                   "what the aircraft glides (0.1: a book value 10 %% optimistic; the online estimate must absorb it)")
     p.add_argument("--json", action="store_true", help="print the result as JSON")
     p.add_argument("--report", help="write a PNG report")
     p.add_argument("--record", help="write the published states to this bag (mcap)")
@@ -806,7 +841,7 @@ def main(args: list[str] | None = None) -> int:
         sc = scenario_of(ns)
         if sc.warning:
             print(f"{PROG}: warning: {sc.warning}", file=sys.stderr)
-        model = model_for(sc, ns.model, ns.jsbsim_root, progress.note)
+        model = with_glide_error(model_for(sc, ns.model, ns.jsbsim_root, progress.note), ns.glide_error)
         check_start(model)
         if ns.self_test:
             if ns.model == POINT_MASS:

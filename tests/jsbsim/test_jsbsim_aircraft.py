@@ -5,15 +5,14 @@ from __future__ import annotations
 import math
 import time
 
+import jsbsim  # noqa: F401 -- a pinned dependency: its absence is a failure, not a skip
 import numpy as np
 import pytest
 
-pytest.importorskip("jsbsim", reason="the jsbsim wheel (pinned 1.3.3) is not installed")
-
-from homotopy_core import STANDARD_GRAVITY as G  # noqa: E402
-from homotopy_guidance.aircraft import Environment, InitialState  # noqa: E402
-from homotopy_guidance.frames import FOOT, GeodeticPoint  # noqa: E402
-from homotopy_guidance.jsbsim_aircraft import JSBSimAircraft, available_models  # noqa: E402
+from homotopy_core import STANDARD_GRAVITY as G
+from homotopy_guidance.aircraft import Environment, InitialState
+from homotopy_guidance.frames import FOOT, GeodeticPoint
+from homotopy_guidance.jsbsim_aircraft import JSBSimAircraft, available_models
 
 DT = 0.02
 ORIGIN = GeodeticPoint(47.0, 8.0, 50.0)

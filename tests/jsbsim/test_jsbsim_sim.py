@@ -16,13 +16,12 @@ import shutil
 import subprocess
 from pathlib import Path
 
+import jsbsim
 import pytest
 
-pytest.importorskip("jsbsim", reason="the jsbsim wheel (pinned 1.3.3) is not installed")
-
-from homotopy_guidance import bags, replay  # noqa: E402
-from homotopy_guidance.params import BY_FIELD  # noqa: E402
-from homotopy_guidance.scenario import load_scenario  # noqa: E402
+from homotopy_guidance import bags, replay
+from homotopy_guidance.params import BY_FIELD
+from homotopy_guidance.scenario import load_scenario
 
 SHORT = ("--scenario", "downwind_right", "--x", "-1000", "--y", "-500", "--heading", "2.356194490192345",
          "--airspeed", "40.5", "--altitude", "400", "--model", "jsbsim:c172p")
@@ -108,7 +107,6 @@ def test_a_model_or_start_jsbsim_cannot_fly_is_refused_before_the_node_starts():
 def test_a_model_without_a_scenario_entry_has_its_glide_measured():
     """pa28: no aircraft.jsbsim entry in the bundled scenarios, so the sim measures its best glide and plans
     in glide mode at the measured ratio (the model's own: E ~6.9, docs/jsbsim.md); a user's root works too."""
-    import jsbsim
 
     from homotopy_guidance import sim
 

@@ -45,6 +45,9 @@ NODE_ARGS = {
     # (tests/ros/test_energy.py and the sim tests have them on)
     "runway.arrival_height": 0.0, "glide.reserve": 0.0, "glide.induced_share": 0.0, "final.length": 0.0,
     "final.min_height": 0.0, "limits.planning_margin": 0.0,
+    # plans at glide_ratio, not at the estimate from the tests' teleported states (the estimate is still made
+    # and shown: test_the_glide_estimate_is_on_diagnostics)
+    "glide.estimate_weight": 0.0,
 }
 OK, NOT_CONVERGED, INFEASIBLE, INVALID_INPUT, STALE, NO_PLAN = range(6)
 
@@ -252,9 +255,9 @@ def test_turn_direction_sets_the_signs_of_curvature_and_bank(module_node, scenar
     i = len(plan.x) // 3
     third = (plan.x[i], plan.y[i], plan.heading[i])
 
-    def along(t: float) -> AircraftState:
+    def along(t: float) -> AircraftState:  # banked as the plan there (the command rolls at the roll-rate limit)
         msg = state_msg(t, scenario, heading=third[2])
-        msg.position.x, msg.position.y = third[0], third[1]
+        msg.position.x, msg.position.y, msg.bank_angle = third[0], third[1], plan.bank_angle[i]
         return msg
 
     n = len(probe.commands)
@@ -262,7 +265,7 @@ def test_turn_direction_sets_the_signs_of_curvature_and_bank(module_node, scenar
                                            abs(c.bank_angle) > math.radians(2)), None), "a banked command")
     assert np.sign(cmd.bank_angle) == bank_sign
     assert abs(cmd.bank_angle) <= MAX_BANK
-    assert 0.0 < cmd.remaining_downrange < plan.downrange
+    assert 0.0 < cmd.remaining_downrange <= plan.downrange  # this plan, or the replan from the third (same height)
 
 
 def test_odometry_drives_the_planner(module_node):
@@ -365,6 +368,28 @@ def test_short_of_energy_flies_the_best_effort_path(module_node):
     probe.wait(lambda: probe.diag_after(n_diag, lambda v: v["solver status"] == "INFEASIBLE" and
                                         float(v["height margin [m]"]) < 0.0), "the height margin on /diagnostics")
     probe.process.check_alive()
+
+
+def test_the_glide_estimate_is_on_diagnostics(module_node):
+    """A glide at 8 (the parameter says 10), flown away from the runway: /diagnostics shows the estimate."""
+    probe = module_node
+    probe.settle(LEFT_BASE)
+    t0, n_diag, speed = probe.now(), len(probe.diagnostics), 60.0
+    x0, y0, heading = to_enu(*LEFT_BASE[:3])
+    z0 = ELEVATION + LEFT_BASE[3] / GLIDE_RATIO
+
+    def gliding(t: float) -> AircraftState:
+        msg = state_msg(t, LEFT_BASE)
+        run = speed * (t - t0) / math.sqrt(1.0 + 1.0 / 64.0)
+        msg.position.x, msg.position.y = x0 + run * math.cos(heading), y0 + run * math.sin(heading)
+        msg.position.z = z0 - run / 8.0
+        return msg
+
+    values = probe.drive(gliding, lambda: probe.diag_after(n_diag, lambda v: v["glide estimate ready"] == "true"
+                                                           and abs(float(v["glide estimate"]) - 8.0) < 0.4),
+                         "a glide estimate near 8 on /diagnostics", timeout=40.0)
+    assert float(values["glide ratio planned with"]) == GLIDE_RATIO  # glide.estimate_weight 0
+    assert 0.0 <= float(values["glide estimate 1-sigma"]) < 2.0
 
 
 def test_stale_input_levels_the_wings_and_recovers(module_node):

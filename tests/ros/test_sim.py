@@ -384,14 +384,16 @@ def test_two_runs_give_the_same_flight(ros_env):
 
 
 def test_a_wind_flight_publishes_and_records_the_wind_it_gives(tmp_path, ros_env):
-    """crosswind_final with a 3 m/s error on the wind given: the flight shows the still-air planner's gap
-    (not the bar), the bag holds one wind per state, stamped as it, the wind plus the bias."""
+    """crosswind_final with a 3 m/s error on the wind given: the path following flies the still-air plan's
+    ground track onto the runway (the bar), the bag holds one wind per state, stamped as it, the wind plus
+    the bias."""
     bag, png = tmp_path / "flight", tmp_path / "wind.png"
     proc = run_sim("--scenario", "crosswind_final", "--wind-bias=-3,0", "--json", "--quiet", "--record", str(bag),
                    "--report", str(png), env=ros_env)
-    assert proc.returncode == 1, proc.stdout + proc.stderr[-4000:]
+    assert proc.returncode == 0, proc.stdout + proc.stderr[-4000:]
     r = json.loads(proc.stdout)
-    assert r["wind_ms"] == {"east": 0.0, "north": -10.0} and r["lockstep_mismatches"] == 0 and not r["meets_bar"]
+    assert r["wind_ms"] == {"east": 0.0, "north": -10.0} and r["lockstep_mismatches"] == 0 and r["meets_bar"]
+    assert abs(r["lateral_error_m"]) <= 10.0 and abs(r["track_error_deg"]) <= 2.0
     states, winds = bags.read_states(bag), bags.read_topic(bag, "wind")
     assert len(winds) == len(states) == r["bank_commands"] and [t for t, _ in winds] == [t for t, _ in states]
     first = sim.wind_of_message(winds[0][1])

@@ -7,7 +7,7 @@
 scenario:
   description: >
     Engine-out glide on a long straight-in: 6 km out, 400 m right of the centreline, heading
-    along the runway, 660 m above it; gliding at 12 to 15 m over the threshold with the 20 m reserve,
+    along the runway, 660 m above it; gliding at 12 to 15 m over the threshold with the 10 m reserve,
     the path is about 7.4 km (6.5 km at the c172p's 10.4): S-turns to spend the height, the 500 m final.
   initial: {x: -6000.0, y: -400.0, heading: 0.0, airspeed: 55.0, altitude: 660.0}
   aircraft:

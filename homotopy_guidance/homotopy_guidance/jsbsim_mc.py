@@ -1,0 +1,152 @@
+"""Monte Carlo in JSBSim: seeded engine-out glides from over the envelope, flown by the guidance node.
+
+``python -m homotopy_guidance.jsbsim_mc [--flights 50] [--seed 1] [--jobs 2] [--out docs/jsbsim_mc.md]``
+(``make jsbsim-mc``) flies each state with ``homotopy_guidance_sim --model jsbsim:MODEL`` (the node in
+its own process over DDS, the lock step) and writes the document with the arrival-height and lateral
+error distributions and a figure. The states:
+
+- start 2-6 km from the threshold, any bearing, any heading, at the model's best-glide speed;
+- the height the defaults allow to glide a path :data:`SLACK` (2-4 km) longer than the straight
+  line to the final point, at the model's glide ratio, above runway.arrival_height and
+  glide.reserve: room for any turn-around at the planning bank limit (a turn of 360 deg at
+  25 deg and 40 m/s is 1.8 km);
+- the models alternate (c172p, c182); the guidance is the straight_in scenario's (the defaults).
+
+The bar (the path-following issue): p95 of |lateral| at the threshold <= 10 m and no touchdown short.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+import time
+from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .jsbsim_report import MODELS, REPO, Run, fly
+from .scenario import load_scenario
+
+DISTANCE = (2000.0, 6000.0)
+"""Start distance from the threshold (m)."""
+SLACK = (2000.0, 4000.0)
+"""Path length the height allows beyond the straight line to the final point (m)."""
+LATERAL_P95_BAR = 10.0
+SCENARIO = "straight_in"
+
+
+def states(n: int, seed: int) -> list[Run]:
+    """``n`` seeded flights (module docstring)."""
+    rng = np.random.default_rng(seed)
+    sc = load_scenario(SCENARIO)
+    g = sc.settings.guidance
+    runs = []
+    for k in range(n):
+        model = MODELS[k % len(MODELS)]
+        entry = sc.jsbsim[model]
+        r, bearing, heading = rng.uniform(*DISTANCE), rng.uniform(-math.pi, math.pi), rng.uniform(-math.pi, math.pi)
+        x, y = r * math.cos(bearing), r * math.sin(bearing)
+        straight = math.hypot(x + g.final_length, y) + g.final_length
+        height = (straight + rng.uniform(*SLACK)) / entry.glide_ratio + g.arrival_height + g.reserve
+        options = ("--x", f"{x:.1f}", "--y", f"{y:.1f}", "--heading", f"{heading:.4f}", "--airspeed",
+                   f"{entry.airspeed:g}", "--altitude", f"{g.runway_elevation + height:.1f}")
+        runs.append(Run(SCENARIO, model, options, f"mc{k:03d}"))
+    return runs
+
+
+def figure(rows: list[dict[str, Any]], path: Path) -> None:
+    """Histograms of the crossing height above runway.arrival_height and of the lateral error."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    crossed = [r for r in rows if r["outcome"] == "crossing"]
+    fig, (a, b) = plt.subplots(1, 2, figsize=(10, 3.8))
+    a.hist([r["above"] for r in crossed], bins=20, color="tab:blue")
+    a.axvspan(-10.0, 20.0, color="tab:green", alpha=0.12, label="bar")
+    a.set(xlabel="crossing height above runway.arrival_height [m]", ylabel="flights")
+    a.legend()
+    b.hist([r["lateral_error_m"] for r in crossed], bins=20, color="tab:orange")
+    b.set(xlabel="lateral error at the threshold [m, + left]")
+    fig.suptitle(f"JSBSim Monte Carlo, {len(rows)} engine-out glides (homotopy guidance after Seiya Ueno, "
+                 "\"Numerical Methods for Trajectory Optimization of Aircraft\")", fontsize=9)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def row(run: Run, r: dict[str, Any]) -> dict[str, Any]:
+    """The figures of one flight for the document."""
+    bar = r.get("arrival_bar_m") or [math.nan, math.nan]
+    arrival = bar[0] + 10.0
+    return {"flight": run.tag, "model": run.model, "start": " ".join(run.options), "outcome": r["outcome"],
+            "lateral_error_m": r["lateral_error_m"], "track_error_deg": r["track_error_deg"],
+            "above": (r["height_at_threshold_m"] - arrival) if r["outcome"] == "crossing" else math.nan,
+            "max_bank_deg": r["max_bank_deg"], "meets_bar": r["meets_bar"], "replans": r["replans"],
+            "statuses": r.get("plan_statuses", {})}
+
+
+def write_doc(path: Path, rows: list[dict[str, Any]], seed: int, wall: float, command: str) -> None:
+    crossed = [r for r in rows if r["outcome"] == "crossing"]
+    short = sum(r["outcome"] == "touchdown" for r in rows)
+    lateral = np.abs([r["lateral_error_m"] for r in crossed]) if crossed else np.array([math.nan])
+    above = np.array([r["above"] for r in crossed]) if crossed else np.array([math.nan])
+    p95 = float(np.percentile(lateral, 95))
+    lines = [
+        "# JSBSim Monte Carlo: engine-out glides over the envelope", "",
+        f"Measured with `{command}` ({len(rows)} flights, seed {seed}, {wall / 60:.1f} min on this machine). "
+        "Generated by `homotopy_guidance.jsbsim_mc`; the states and the bar are in its docstring. Each flight is "
+        "`homotopy_guidance_sim --scenario straight_in --model jsbsim:MODEL --x X --y Y --heading H --airspeed V "
+        "--altitude Z` with the start in the table: the node in its own process, real DDS, the lock step.", "",
+        f"- crossings: {len(crossed)} of {len(rows)}; touchdowns short: **{short}**; meeting every bar of the "
+        f"sim: {sum(r['meets_bar'] for r in rows)}",
+        f"- |lateral| at the threshold: median {np.median(lateral):.2f} m, **p95 {p95:.2f} m** (bar "
+        f"{LATERAL_P95_BAR:g} m), max {lateral.max():.2f} m",
+        f"- crossing height above runway.arrival_height: min {above.min():.1f} m, median {np.median(above):.1f} m, "
+        f"max {above.max():.1f} m (bar -10 / +20 m)",
+        f"- largest flown bank: {max(r['max_bank_deg'] for r in rows):.1f} deg (limit 30)", "",
+        "![distributions](jsbsim/mc.png)", "",
+        "| flight | model | start (sim options) | outcome | lateral [m] | track [deg] | above arrival [m] "
+        "| max bank [deg] | replans | bar |",
+        "|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for r in rows:
+        lines.append(f"| {r['flight']} | {r['model']} | `{r['start']}` | {r['outcome']} | {r['lateral_error_m']:.2f} "
+                     f"| {r['track_error_deg']:.2f} | {r['above']:.1f} | {r['max_bank_deg']:.1f} | {r['replans']} "
+                     f"| {'met' if r['meets_bar'] else 'missed'} |")
+    path.write_text("\n".join(lines) + "\n")
+
+
+def main(args: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(prog="python -m homotopy_guidance.jsbsim_mc", description=__doc__.split("\n\n")[0])
+    p.add_argument("--flights", type=int, default=50)
+    p.add_argument("--seed", type=int, default=1)
+    p.add_argument("--jobs", type=int, default=2, help="flights at a time")
+    p.add_argument("--out", type=Path, default=REPO / "docs" / "jsbsim_mc.md")
+    p.add_argument("--json", type=Path, help="also write the rows as JSON")
+    ns = p.parse_args(args)
+    start, runs = time.monotonic(), states(ns.flights, ns.seed)
+    folder = ns.out.parent / "jsbsim"
+    folder.mkdir(parents=True, exist_ok=True)
+    rows = []
+    with ThreadPoolExecutor(max_workers=max(ns.jobs, 1)) as pool:
+        for k, (run, r) in enumerate(zip(runs, pool.map(lambda run: fly(run, folder, False), runs), strict=True)):
+            rows.append(row(run, r))
+            print(f"[{k + 1}/{len(runs)}] {run.tag} {run.model}: {r['outcome']}, lateral {r['lateral_error_m']:.2f} m,"
+                  f" height {r['height_at_threshold_m']:.1f} m", file=sys.stderr, flush=True)
+    figure(rows, folder / "mc.png")
+    command = f"python -m homotopy_guidance.jsbsim_mc --flights {ns.flights} --seed {ns.seed} --jobs {ns.jobs}"
+    write_doc(ns.out, rows, ns.seed, time.monotonic() - start, command)
+    if ns.json:
+        ns.json.write_text(json.dumps(rows, indent=1))
+    print(f"wrote {ns.out} and {folder / 'mc.png'}", file=sys.stderr)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
