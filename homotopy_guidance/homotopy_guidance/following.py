@@ -50,8 +50,9 @@ autopilot; a shorter T overshoots, a longer one leaves metres at the threshold (
 
 Limits: the correction is bounded by ``max_correction`` (rad), the total by ``max_bank``, and its
 change from the previous command by ``max_roll_rate`` x dt. The published rate is the plan's
-feed-forward bank rate at s (clipped to the limit, and 0 where it would drive a command held at
-max_bank beyond it; the correction is slow, period T, and needs none: a differenced correction
+feed-forward bank rate at s (clipped to the limit, and toward the bound no more than reaches it
+within :data:`RATE_HORIZON`: an autopilot follows a rate feed-forward past a command held at the
+bound; the correction is slow, period T, and needs none: a differenced correction
 would feed sensor noise into the autopilot's rate loop), and while the rate limiter acts, the
 limited rate at which the command moves.
 """
@@ -73,6 +74,9 @@ MAX_CROSS_TRACK_ANGLE = math.asin(math.sqrt(0.5))
 SPEED_RANGE = (1.0, 400.0)
 """m/s: the speed the law uses is clipped to this (the ``airspeed`` parameter's range): a fuzzed or faulty
 input of 1e300 m/s must not overflow the command."""
+RATE_HORIZON = 0.5
+"""s: toward the bank bound, the rate feed-forward reaches it no sooner than this (about an autopilot's roll
+time constant), so that a command at the bound is not overshot."""
 LOW_HEIGHT_BANK = math.radians(5.0)
 """Largest bank (rad) commanded below ``final.min_height``: the feedback's small correction only."""
 CAPTURE_MARGIN = 0.75
@@ -235,14 +239,15 @@ class PathFollower:
         bound = min(p.max_bank, LOW_HEIGHT_BANK) if low else p.max_bank
         bank = _clip(error.feed_forward_bank + correction, bound)
         bank, limited_rate = rate_limited(bank, self.previous, dt, p.max_roll_rate)
-        if limited_rate is None:
-            limited_rate = self._feed_forward_rate(bank, error.feed_forward_rate, bound)
-        rate = limited_rate
+        rate = self._feed_forward_rate(bank, error.feed_forward_rate if limited_rate is None else limited_rate, bound)
         self.previous = bank
         return FollowingCommand(bank, rate, correction, error)
 
     def _feed_forward_rate(self, bank: float, rate: float, bound: float) -> float:
-        """The plan's rate (rad/s) clipped to the limit, and 0 where it would push a command at ``bound`` beyond it."""
-        if abs(bank) >= bound and rate * bank > 0.0:
-            return 0.0
-        return _clip(rate, self.params.max_roll_rate)
+        """A rate (rad/s: the plan's, or the rate limiter's) clipped to the limit, and toward the bound no more
+        than reaches it within :data:`RATE_HORIZON` (an autopilot follows a rate feed-forward beyond a command
+        held at the bound)."""
+        rate = _clip(rate, self.params.max_roll_rate)
+        if rate * bank > 0.0:
+            return math.copysign(min(abs(rate), max(bound - abs(bank), 0.0) / RATE_HORIZON), rate)
+        return rate
