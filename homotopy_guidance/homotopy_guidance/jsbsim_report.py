@@ -54,11 +54,13 @@ class Run:
         return folder / f"{self.scenario}_{self.model}{'_' + self.tag if self.tag else ''}.png"
 
 
+STILL_AIR = ("straight_in", "downwind_left", "downwind_right", "tight")
+"""The bundled still-air scenarios: each is flown again with a glide ratio 10 % optimistic."""
 EXTRA = (Run("downwind_right", "c172p", ("--wind=-5,0",), "wind", "a 5 m/s wind from the east (a headwind on final)"),
          Run("downwind_right", "c172p", ("--noise", "2,0.5,0.5,0.5", "--latency", "0.1", "--seed", "1"), "sensors",
              "sensor noise (1 sigma: 2 m, 0.5 deg, 0.5 m/s, 0.5 deg) and 0.1 s of latency, seed 1"),
          *(Run(s, m, ("--glide-error", "0.1"), "optimistic", "glide_ratio 10 % above what the aircraft glides (the "
-               "online estimate absorbs it)") for s in ("straight_in", "downwind_right") for m in MODELS))
+               "online estimate absorbs it)") for s in STILL_AIR for m in MODELS))
 AGAIN = Run("downwind_right", "c172p")
 """Flown a second time: the lock-step makes it the same flight."""
 
