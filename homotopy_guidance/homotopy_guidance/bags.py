@@ -57,6 +57,7 @@ from rosbags.typesys import Stores, TypesysError, get_types_from_msg, get_typest
 from rosbags.typesys.store import Typestore
 
 from homotopy_guidance.planner import StateSample
+from homotopy_guidance.wind import WindSample
 
 if TYPE_CHECKING:
     from typing import Self
@@ -67,6 +68,9 @@ APPROACH_PATH = f"{MSG_PACKAGE}/msg/ApproachPath"
 BANK_COMMAND = f"{MSG_PACKAGE}/msg/BankCommand"
 ODOMETRY = "nav_msgs/msg/Odometry"
 DIAGNOSTIC_ARRAY = "diagnostic_msgs/msg/DiagnosticArray"
+WIND = "geometry_msgs/msg/TwistWithCovarianceStamped"
+WIND_TOPIC = "wind"
+"""The node's wind input (MAVROS's ``/mavros/wind_estimation`` type): recorded by the sim, replayed."""
 STATE_TYPES = (AIRCRAFT_STATE, ODOMETRY)
 """Usable input types, in order of preference when a bag holds both."""
 
@@ -315,6 +319,17 @@ class StateSource:
             self.bag.close()
             raise
         self.info = self.bag.info()
+        self.winds = self._winds()
+        """The bag's ``wind`` estimates, ``(bag time ns, WindSample, CDR bytes)`` in order (empty without)."""
+
+    def _winds(self) -> list[tuple[int, WindSample, bytes]]:
+        from homotopy_guidance import conversions
+
+        found = [t for t in self.info.topics if t.name == WIND_TOPIC and t.msgtype == WIND]
+        if not found:
+            return []
+        return [(t_ns, conversions.wind_of_message(msg), raw)
+                for t_ns, (msg, raw) in self.bag.messages(found[0], keep_raw=True)]
 
     def __enter__(self) -> Self:
         return self

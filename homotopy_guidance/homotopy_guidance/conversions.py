@@ -16,12 +16,13 @@ from collections.abc import Mapping
 import numpy as np
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from geometry_msgs.msg import PoseStamped, Quaternion, Vector3
+from geometry_msgs.msg import PoseStamped, Quaternion, TwistWithCovarianceStamped, Vector3
 from homotopy_guidance_msgs.msg import AircraftState, ApproachPath, BankCommand
 from nav_msgs.msg import Odometry, Path
 from rosgraph_msgs.msg import Clock
 
 from .planner import Command, Plan, StateSample, Status
+from .wind import WindSample
 
 NANOSECONDS = 1_000_000_000
 PATH_ARRAYS = ("arc_length", "x", "y", "heading", "curvature", "curvature_rate", "bank_angle", "height", "air_x",
@@ -117,7 +118,8 @@ def odometry_to_sample(msg: Odometry) -> StateSample:
     Heading is the ground track of that velocity (not the body yaw: they differ by the
     crab angle in a crosswind), speed its horizontal part (the sink rate plays no part in
     the turn); with no horizontal velocity the heading is the yaw (and the speed 0 is
-    rejected by the planner). Bank is the pose's roll.
+    rejected by the planner). Bank is the pose's roll. The speed is over the ground
+    (``over_ground``): in a wind the planner takes the air velocity ``v_g - W``.
     """
     pose = msg.pose.pose
     yaw, roll = yaw_and_roll(pose.orientation)
@@ -126,7 +128,7 @@ def odometry_to_sample(msg: Odometry) -> StateSample:
     heading = math.atan2(north, east) if speed > 0.0 else yaw
     p = pose.position
     return StateSample(stamp=to_seconds(msg.header.stamp), frame_id=msg.header.frame_id, x=p.x, y=p.y, z=p.z,
-                       heading=heading, airspeed=speed, bank=roll)
+                       heading=heading, airspeed=speed, bank=roll, over_ground=True)
 
 
 def yaw_quaternion(yaw: float) -> Quaternion:
@@ -210,11 +212,16 @@ def _number(value: float, fmt: str) -> str:
 
 
 def diagnostics(name: str, stamp: Time, cmd: Command, attempt: Plan | None, input_age: float,
-                rejections: int, last_rejection: str, more: Mapping[str, str] | None = None) -> DiagnosticArray:
-    """DiagnosticArray with one status: level from the command status, planner details as values, then
-    ``more`` (the guidance's path following and glide estimate)."""
+                rejections: int, last_rejection: str, more: Mapping[str, str] | None = None,
+                warning: str = "") -> DiagnosticArray:
+    """DiagnosticArray with one status: level from the command status (at least WARN with a ``warning``,
+    which the message then carries), planner details as values, then ``more`` (the guidance's path
+    following, glide estimate and wind)."""
     status = DiagnosticStatus(level=DIAGNOSTIC_LEVELS[cmd.status], name=f"{name}: guidance", hardware_id=name)
     status.message = cmd.status.name if cmd.status is not Status.INVALID_INPUT else f"INVALID_INPUT: {last_rejection}"
+    if warning:
+        status.level = max(status.level, DiagnosticStatus.WARN)
+        status.message += f"; {warning}"
     values = {
         "command status": cmd.status.name,
         "solver status": attempt.status.name if attempt else "none",
@@ -240,3 +247,23 @@ def diagnostics(name: str, stamp: Time, cmd: Command, attempt: Plan | None, inpu
     msg = DiagnosticArray(status=[status])
     msg.header.stamp = stamp
     return msg
+
+
+def wind_message(w: WindSample, frame_id: str) -> TwistWithCovarianceStamped:
+    """geometry_msgs/TwistWithCovarianceStamped of a wind sample, as MAVROS's ``/mavros/wind_estimation``:
+    linear = the velocity (ENU, blowing toward), the covariance's linear diagonal sigma**2, the rest 0."""
+    msg = TwistWithCovarianceStamped()
+    msg.header.stamp, msg.header.frame_id = to_stamp(w.stamp), frame_id
+    linear = msg.twist.twist.linear
+    linear.x, linear.y, linear.z = float(w.east), float(w.north), float(w.up)
+    covariance = np.zeros((6, 6))
+    covariance[0, 0] = covariance[1, 1] = covariance[2, 2] = w.sigma**2
+    msg.twist.covariance = covariance.ravel()
+    return msg
+
+
+def wind_of_message(msg: TwistWithCovarianceStamped) -> WindSample:
+    """The wind sample of a ``wind`` message (inverse of wind_message)."""
+    linear = msg.twist.twist.linear
+    return WindSample(to_seconds(msg.header.stamp), linear.x, linear.y, linear.z,
+                      math.sqrt(msg.twist.covariance[0]))

@@ -26,6 +26,13 @@ calls :meth:`Guidance.accept` and :meth:`Guidance.command`. No ROS import.
   ``guidance.branch_hysteresis`` (:func:`~homotopy_guidance.planner.prefer_branch`).
 - *Glide*: plans use the online estimate of E0 from the flown descent
   (:class:`~homotopy_guidance.glide_estimate.GlideEstimator`; ``glide.*``) in glide mode.
+- *Wind*: plans are made in the air mass (:mod:`~homotopy_guidance.air_path`) of the wind in use
+  (:meth:`Guidance.wind_now`): the ``wind`` topic's latest estimate, held ``wind.hold`` s once older
+  than ``wind.timeout``, then the ``wind.east`` / ``wind.north`` parameters (``wind.source``
+  ``parameter``: those only). A change of it by more than ``wind.replan_change`` since the latest
+  planning attempt, when a state comes, makes a replan due (not once captured): a state, not the wind
+  message, so that the wind and the states may come in any order. A bad
+  wind (non-finite, beyond 100 m/s) is counted and changes nothing.
 """
 
 from __future__ import annotations
@@ -35,11 +42,13 @@ import threading
 from collections.abc import Callable
 from dataclasses import replace
 
+from .air_path import MAX_WIND
 from .config import GuidanceConfig, Settings, same_geometry
 from .energy import GlideModel
 from .following import FollowingParams, PathFollower
 from .glide_estimate import GlideEstimateParams, GlideEstimator
 from .planner import Command, Plan, Planner, StateSample, Status, progress, speed, state_reason
+from .wind import Wind, WindSample, ground_speed
 
 CLOCK_RACE = 0.05
 """Seconds by which a state may seem received after the time a command or diagnostics is computed for,
@@ -86,6 +95,14 @@ class Guidance:
         self.estimator = GlideEstimator(estimate_params(planner.cfg))
         self._commanded_at = math.nan
         """Time of the last committed command (the rate limit's dt)."""
+        self._wind: WindSample | None = None
+        self._wind_received_at = -math.inf
+        self._planned_wind = Wind()
+        """The wind the latest planning attempt was made in."""
+        self._wind_changed = False
+        """Whether the wind when the latest sample came differs from it by more than wind.replan_change."""
+        self.wind_rejections = 0
+        self.last_wind_rejection = ""
 
     def accept(self, s: StateSample, now: float) -> str:
         """Take a state sample; returns the rejection reason ('' if accepted)."""
@@ -100,8 +117,46 @@ class Guidance:
                 return reason
             self.latest, self.received_at = s, now
             self.latest_rejected = False
+            self._wind_changed = self._wind_change(now) > self.planner.cfg.wind_replan_change
             self.estimator.update(s.stamp, s.x, s.y, s.z, s.airspeed, s.bank)
             return ""
+
+    def accept_wind(self, w: WindSample, now: float) -> str:
+        """Take a wind estimate (topic ``wind``); returns the rejection reason ('' if accepted)."""
+        reason = wind_sample_reason(w)
+        with self._lock:
+            if reason:
+                self.wind_rejections += 1
+                self.last_wind_rejection = reason
+                return reason
+            self._wind, self._wind_received_at = w, now
+            return ""
+
+    def wind_now(self, now: float) -> tuple[Wind, str, bool]:
+        """The wind plans are made in now: (wind, where it comes from, whether that is a warning)."""
+        with self._lock:
+            return self._wind_at(now)
+
+    def _wind_at(self, now: float) -> tuple[Wind, str, bool]:
+        cfg = self.planner.cfg
+        param = Wind(cfg.wind_east, cfg.wind_north)
+        if cfg.wind_source == "parameter":
+            return param, "parameter", False
+        w = self._wind
+        if w is None:
+            return param, "parameter (no wind received)", False
+        age = now - self._wind_received_at
+        age = 0.0 if -CLOCK_RACE <= age < 0.0 else age
+        if 0.0 <= age <= cfg.wind_timeout:
+            return Wind(w.east, w.north), "topic", False
+        if 0.0 <= age <= cfg.wind_timeout + cfg.wind_hold:
+            return Wind(w.east, w.north), f"topic, held: {age:.1f} s old (wind.timeout {cfg.wind_timeout:g} s)", True
+        return param, f"parameter: the topic's wind is {age:.1f} s old", True
+
+    def _wind_change(self, now: float) -> float:
+        """|wind in use - the latest attempt's| (m/s)."""
+        wind = self._wind_at(now)[0]
+        return math.hypot(wind.east - self._planned_wind.east, wind.north - self._planned_wind.north)
 
     def reject(self, reason: str) -> str:
         """Record a sample rejected before it became a StateSample (e.g. a zero quaternion)."""
@@ -150,6 +205,8 @@ class Guidance:
                 return s
             if self._captured(s, plan):
                 return None
+            if self._wind_changed:
+                return s
             if not 0.0 <= now - self._planned_at < self.replan_period:
                 return s  # the period is over, or the clock went back
             return s if progress(plan, s.x, s.y)[2] > self.planner.cfg.replan_deviation else None
@@ -176,8 +233,9 @@ class Guidance:
         with self._lock:
             previous, planner, geometry = self.plan_in_force, self.planner, self._geometry
             self._planned_sample, self._planned_at = s, now
-            ratio = self.estimator.glide_ratio
-        p = planner.with_glide_ratio(ratio).plan(s, previous)
+            ratio, wind = self.estimator.glide_ratio, self._wind_at(now)[0]
+            self._planned_wind, self._wind_changed = wind, False
+        p = planner.with_glide_ratio(ratio).in_wind(wind).plan(s, previous)
         with self._lock:
             if geometry != self._geometry:
                 return p  # made for the runway or downrange before a change
@@ -222,7 +280,7 @@ class Guidance:
             return Command(Status.NO_PLAN, 0.0, 0.0, math.nan)
         dt = now - self._commanded_at if math.isfinite(self._commanded_at) else 0.0
         low = s.z - cfg.runway_elevation < cfg.final_min_height
-        f = follower.command(plan, s.x, s.y, s.heading, speed(s, cfg), dt, low)
+        f = follower.command(plan, s.x, s.y, s.heading, self._ground_speed(s, cfg, now), dt, low)
         if commit:
             self._commanded_at = now
         else:
@@ -230,12 +288,26 @@ class Guidance:
         return Command(Status.OK, f.bank, f.bank_rate, max(f.error.remaining, 0.0), f.error.cross_track,
                        plan.height_margin, f.correction)
 
-    def diagnostic_values(self) -> dict[str, str]:
-        """The path following's and the glide estimate's key-values for /diagnostics."""
+    def _ground_speed(self, s: StateSample, cfg: GuidanceConfig, now: float) -> float:
+        """The path following's speed: over the ground (an Odometry's own, or the airspeed along the track in the
+        wind in use; the airspeed where no heading holds the track)."""
+        if s.over_ground:
+            return s.airspeed
+        v = float(ground_speed(s.heading, speed(s, cfg), self._wind_at(now)[0]))
+        return v if v > 0.0 else speed(s, cfg)
+
+    def diagnostic_values(self, now: float) -> tuple[dict[str, str], str]:
+        """The path following's, the glide estimate's and the wind's key-values for /diagnostics, and a
+        warning ('' if none: an old wind held or replaced by the parameters)."""
         with self._lock:
-            return {**self.estimator.diagnostics(), "captured": str(
-                self.latest is not None and self.plan_in_force is not None
-                and self._captured(self.latest, self.plan_in_force)).lower()}
+            wind, source, warn = self._wind_at(now)
+            captured = self.latest is not None and self.plan_in_force is not None and \
+                self._captured(self.latest, self.plan_in_force)
+            values = {**self.estimator.diagnostics(), "captured": str(captured).lower(),
+                      "wind east [m/s]": f"{wind.east:.2f}", "wind north [m/s]": f"{wind.north:.2f}",
+                      "wind source": source, "wind rejections": str(self.wind_rejections),
+                      "last wind rejection": self.last_wind_rejection}
+            return values, (f"wind: {source}" if warn else "")
 
     def input_age(self, now: float) -> float:
         """Seconds since the latest accepted state (0 for one received a moment 'after' ``now``: see _age)."""
@@ -251,6 +323,16 @@ class Guidance:
     def _stale(self, now: float) -> bool:
         """Input older than input_timeout, or received 'after' now (the clock went back)."""
         return not 0.0 <= self._age(now) <= self.input_timeout
+
+
+def wind_sample_reason(w: WindSample) -> str:
+    """Why a wind estimate cannot be used, or ''."""
+    values = (w.stamp, w.east, w.north)
+    if not all(math.isfinite(v) for v in values):
+        return f"non-finite wind ({w.east}, {w.north}) m/s or stamp {w.stamp}"
+    if math.hypot(w.east, w.north) > MAX_WIND:
+        return f"wind {math.hypot(w.east, w.north):.1f} m/s is beyond {MAX_WIND:g} m/s"
+    return ""
 
 
 def following_params(cfg: GuidanceConfig) -> FollowingParams:

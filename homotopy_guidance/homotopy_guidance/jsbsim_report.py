@@ -183,10 +183,11 @@ def summary(results: dict[Run, dict[str, Any]]) -> str:
         return f"{met} of {len(rs)} meet the bar and {short} touch down short"
 
     return (f"Of the {len(plain)} flights ({len(MODELS)} models x {len(plain) // len(MODELS)} scenarios): in still "
-            f"air, {count(still)}; in a wind or gusts the still-air planner does not know of, {count(windy)}. The bar: "
+            f"air, {count(still)}; in a wind or gusts, {count(windy)}. The bar: "
             f"crossing with |lateral| <= {LATERAL_BAR:g} m, |track error| <= {HEADING_BAR_DEG:g} deg, bank within "
-            f"the limit and, gliding, the crossing height within runway.arrival_height {ARRIVAL_BAR[0]:+g} m / "
-            f"{ARRIVAL_BAR[1]:+g} m. The wind flights show the gap that planning in the air mass is to close.")
+            f"the limit, no failed replan within guidance.capture_time of the end, no bank command beyond 5 deg below "
+            f"final.min_height and, gliding, the crossing height within runway.arrival_height {ARRIVAL_BAR[0]:+g} m "
+            f"/ {ARRIVAL_BAR[1]:+g} m.")
 
 
 def above_arrival(results: dict[Run, dict[str, Any]]) -> str:
@@ -270,10 +271,10 @@ Besides, {notes}:
 {extra}
 
 The node is given the wind (topic `wind`, `geometry_msgs/TwistWithCovarianceStamped`, ENU m/s
-blowing toward, as MAVROS's `/mavros/wind_estimation`) but does not use it yet: it plans in still air
-until the guidance plans in the air mass (issue 19). The wind scenarios of the table above
-(`crosswind_final`, `tailwind_downwind`, `headwind_final`, `gusts`: Dryden turbulence, MIL-F-8785C
-low altitude, fed into JSBSim's gust properties) and the wind flight here show the gap.
+blowing toward, as MAVROS's `/mavros/wind_estimation`) and plans in the air mass of it
+([wind.md](wind.md)). The wind scenarios of the table above: `crosswind_final`, `tailwind_downwind`,
+`headwind_final`, `gusts` (Dryden turbulence, MIL-F-8785C low altitude, fed into JSBSim's gust
+properties).
 
 Definitions. *Crossing*: the runway threshold line crossed (runway-frame x from < 0 to >= 0, the
 values interpolated there): lateral offset, track error (the ground track's, not the nose's), the

@@ -43,6 +43,7 @@ from homotopy_guidance.config import Settings
 from homotopy_guidance.guidance import Guidance, build_guidance
 from homotopy_guidance.planner import Plan, StateSample
 from homotopy_guidance.processes import absolute
+from homotopy_guidance.wind import WindSample
 
 NS = conversions.NANOSECONDS
 SETTLE = 0.03
@@ -85,6 +86,11 @@ class Schedule:
         now = t_ns * 1e-9
         reason = self.guidance.reject(sample) if isinstance(sample, str) else self.guidance.accept(sample, now)
         return reason, (None if reason else self._plan_if_due(now))
+
+    def wind(self, t_ns: int, w: WindSample) -> str:
+        """Wind estimate received at ``t_ns``: the rejection reason or '' (a change it makes is planned for at
+        the next clock step or sample, as the node does)."""
+        return self.guidance.accept_wind(w, t_ns * 1e-9)
 
     def ticks(self, until_ns: int) -> list[int]:
         """Command times (ns) on the command-rate grid up to ``until_ns``."""
@@ -132,6 +138,7 @@ class Link:
     def __init__(self, context: Any, state_type: str, namespace: str = "",  # noqa: ANN401 -- an rclpy Context
                  recorder: Callable[[str, int, bytes], None] | None = None) -> None:
         from diagnostic_msgs.msg import DiagnosticArray
+        from geometry_msgs.msg import TwistWithCovarianceStamped
         from homotopy_guidance_msgs.msg import AircraftState, ApproachPath, BankCommand
         from nav_msgs.msg import Odometry
         from rclpy.executors import SingleThreadedExecutor
@@ -156,6 +163,7 @@ class Link:
         is_state = state_type.endswith("AircraftState")
         self.state_pub = self.node.create_publisher(AircraftState if is_state else Odometry,
                                                     "aircraft_state" if is_state else "odom", reliable)
+        self.wind_pub = self.node.create_publisher(TwistWithCovarianceStamped, "wind", reliable)
         self._types = {"approach_path": ApproachPath, "bank_command": BankCommand}
         self.node.create_subscription(ApproachPath, "approach_path", lambda m: self._on("approach_path", m), latched,
                                       raw=True)
@@ -285,6 +293,13 @@ class LockStep:
             self._wait_plan(expected, "became due when the clock moved")
         self.prev_ns = t_ns
         return came
+
+    def wind(self, raw: Any, w: WindSample) -> str:  # noqa: ANN401
+        """Before step 1 of a tick: publish a wind message (rclpy message or CDR bytes), taken by the mirror at
+        the clock the node is still at (the clock step's round trip then orders it before the tick's state
+        and its plans); the mirror's rejection reason."""
+        self.link.wind_pub.publish(raw)
+        return self.mirror.wind(self.prev_ns if self.prev_ns is not None else 0, w)
 
     def sample(self, t_ns: int, raw: Any, sample: StateSample | str) -> str:  # noqa: ANN401
         """Step 2: publish the state message (rclpy message or CDR bytes); the mirror's rejection reason."""

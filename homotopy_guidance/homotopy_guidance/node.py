@@ -31,6 +31,7 @@ from collections.abc import Callable, Sequence
 
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray
+from geometry_msgs.msg import TwistWithCovarianceStamped
 from homotopy_guidance_msgs.msg import AircraftState, ApproachPath, BankCommand
 from homotopy_guidance_msgs.srv import PlanApproach
 from nav_msgs.msg import Odometry, Path
@@ -136,6 +137,7 @@ class GuidanceNode(Node):
         self._diagnostics_pub: LifecyclePublisher | None = None
         self._state_sub: Subscription | None = None
         self._odom_sub: Subscription | None = None
+        self._wind_sub: Subscription | None = None
         self._command_timer: Timer | None = None
         self._diagnostics_timer: Timer | None = None
         self._plan_service: Service | None = None
@@ -250,6 +252,8 @@ class GuidanceNode(Node):
                                                    qos_profile_state(), callback_group=group)
         self._odom_sub = self.create_subscription(Odometry, "odom", self._on_odom, qos_profile_state(),
                                                   callback_group=group)
+        self._wind_sub = self.create_subscription(TwistWithCovarianceStamped, "wind", self._on_wind,
+                                                  qos_profile_reliable(), callback_group=group)
         self._command_timer = self.create_timer(1.0 / settings.command_rate, self._on_command_timer,
                                                 callback_group=group, autostart=False)
         self._diagnostics_timer = self.create_timer(DIAGNOSTICS_PERIOD, self._publish_diagnostics,
@@ -262,7 +266,7 @@ class GuidanceNode(Node):
         for pub in (self._approach_path_pub, self._path_pub, self._bank_command_pub, self._diagnostics_pub):
             if pub is not None:
                 self.destroy_lifecycle_publisher(pub)
-        for sub in (self._state_sub, self._odom_sub):
+        for sub in (self._state_sub, self._odom_sub, self._wind_sub):
             if sub is not None:
                 self.destroy_subscription(sub)
         for timer in (self._command_timer, self._diagnostics_timer):
@@ -271,7 +275,7 @@ class GuidanceNode(Node):
         if self._plan_service is not None:
             self.destroy_service(self._plan_service)
         self._approach_path_pub = self._path_pub = self._bank_command_pub = self._diagnostics_pub = None
-        self._state_sub = self._odom_sub = self._command_timer = self._diagnostics_timer = None
+        self._state_sub = self._odom_sub = self._wind_sub = self._command_timer = self._diagnostics_timer = None
         self._plan_service = None
         self._guidance, self._settings = None, None
 
@@ -293,6 +297,15 @@ class GuidanceNode(Node):
             self._rejected(self._guidance.reject(str(exc)))
             return
         self._take(sample)
+
+    def _on_wind(self, msg: TwistWithCovarianceStamped) -> None:
+        if not self._active:
+            return
+        t = self._now()
+        reason = self._guidance.accept_wind(conversions.wind_of_message(msg), t)
+        if reason:  # a change beyond wind.replan_change is planned for at the next state or clock tick
+            self.get_logger().warning(f"wind rejected: {reason}", throttle_duration_sec=1.0)
+            self._publish_diagnostics()
 
     def _take(self, sample: StateSample) -> None:
         reason = self._guidance.accept(sample, self._now())
@@ -338,7 +351,7 @@ class GuidanceNode(Node):
         t = now.nanoseconds * 1e-9
         msg = conversions.diagnostics(self.get_fully_qualified_name(), now.to_msg(), g.command(t, commit=False),
                                       g.last_attempt, g.input_age(t), g.rejections, g.last_rejection,
-                                      g.diagnostic_values())
+                                      *g.diagnostic_values(t))
         self._diagnostics_pub.publish(msg)
 
     def _on_plan_approach(self, request: PlanApproach.Request,
@@ -353,8 +366,9 @@ class GuidanceNode(Node):
             path.status = ApproachPath.STATUS_INVALID_INPUT
             path.message = f"invalid request: turn {request.turn}, downrange {request.downrange}"
         else:
-            plan = g.planner.plan(conversions.state_to_sample(request.state), previous=g.plan_in_force,
-                                  downrange=request.downrange, turn=turn)
+            wind = g.wind_now(self._now())[0]  # the node's wind (the request has no wind field in revision 2)
+            plan = g.planner.in_wind(wind).plan(conversions.state_to_sample(request.state), previous=g.plan_in_force,
+                                                downrange=request.downrange, turn=turn)
             response.path = conversions.approach_path(plan, plan if len(plan.x) else None)
             response.path.header = request.state.header
         return response

@@ -158,6 +158,18 @@ PARAMS: tuple[Param, ...] = (
     Param("guidance.branch_hysteresis", 0.2, "-", "a replan changes turn direction only if that cuts the cost by "
           "more than this share (or the direction in force has no verified plan)", 0.0, 1.0,
           field="branch_hysteresis"),
+    Param("wind.source", "topic", "", "topic: the wind topic's estimate (the parameters while it has none, or "
+          "after wind.timeout + wind.hold without one); parameter: wind.east / wind.north only",
+          choices=("topic", "parameter"), field="wind_source"),
+    Param("wind.east", 0.0, "m/s", "air-mass velocity east (blowing toward): the wind plans are made in when "
+          "the topic gives none", -100.0, 100.0, field="wind_east"),
+    Param("wind.north", 0.0, "m/s", "air-mass velocity north (blowing toward)", -100.0, 100.0, field="wind_north"),
+    Param("wind.timeout", 5.0, "s", "a wind estimate older than this is old: held for wind.hold, then the "
+          "parameters", 0.01, 3600.0, field="wind_timeout"),
+    Param("wind.hold", 10.0, "s", "how long an old wind estimate is still planned with", 0.0, 3600.0,
+          field="wind_hold"),
+    Param("wind.replan_change", 2.0, "m/s", "a change of the wind by more than this since the plan in force "
+          "was made triggers a replan", 0.01, 100.0, field="wind_replan_change"),
     Param("final.length", 500.0, "m", "stabilised final: the plan ends this far before the threshold on the "
           "centreline, then flies it straight and wings level", 0.0, 20000.0, field="final_length"),
     Param("final.min_height", 60.0, "m", "below this height above the runway no new plan (and so no turn) is made",

@@ -25,9 +25,11 @@ import numpy as np
 import homotopy_core as hc
 
 from . import energy
+from .air_path import AirRunway, air_runway, shortest_air_length, to_air, to_ground, wind_reason
 from .config import GuidanceConfig
 from .energy import GlideModel
 from .frames import polyline_progress, wrap_angle
+from .wind import Wind, air_heading, air_velocity, ground_track
 
 
 class Status(enum.IntEnum):
@@ -53,6 +55,9 @@ class StateSample:
     heading: float
     airspeed: float
     bank: float = 0.0
+    over_ground: bool = False
+    """Whether ``airspeed`` is the ground speed (an Odometry twist): in a wind the planner takes the air
+    velocity ``v_g - W`` (:func:`homotopy_guidance.wind.air_velocity`)."""
 
 
 def _empty() -> np.ndarray:
@@ -108,6 +113,9 @@ class Plan:
     air_x: np.ndarray = field(default_factory=_empty)
     air_y: np.ndarray = field(default_factory=_empty)
     """Position of each sample relative to the air mass (m, ENU): x, y less wind * t (x, y in still air)."""
+    air_heading: np.ndarray = field(default_factory=_empty)
+    """Air heading at each sample (rad, ENU; ``heading`` is the ground track; equal in still air). Not
+    published (the ground track and the wind give it back: :func:`homotopy_guidance.wind.air_heading`)."""
     wind: tuple[float, float] = (0.0, 0.0)
     """Air-mass velocity the plan was made for (m/s, ENU east and north, blowing toward)."""
 
@@ -167,6 +175,13 @@ def state_reason(s: StateSample, cfg: GuidanceConfig) -> str:
 def speed(s: StateSample, cfg: GuidanceConfig) -> float:
     """Airspeed used for the bank conversion: the override parameter if set."""
     return cfg.airspeed if cfg.airspeed > 0.0 else s.airspeed
+
+
+def horizontal_speed(s: StateSample, cfg: GuidanceConfig) -> float:
+    """V_h (m/s): the airspeed's horizontal part, ``V cos(gamma)`` at the glide's path angle
+    ``atan(1 / glide_ratio)`` in glide mode (level in fixed mode). It sets the flight time of an air path."""
+    v = speed(s, cfg)
+    return v / math.hypot(1.0, 1.0 / cfg.glide_ratio) if cfg.downrange_mode == "glide" else v
 
 
 def initial_curvature(s: StateSample, cfg: GuidanceConfig) -> float:
@@ -298,6 +313,8 @@ class Planner:
             raise ValueError(reason)
         self.cfg = cfg
         self.glide = GlideModel(cfg.glide_ratio, cfg.induced_share)
+        self.wind = Wind(cfg.wind_east, cfg.wind_north)
+        """The wind plans are made in (the ``wind.*`` parameters', or the estimate's: :meth:`in_wind`)."""
         self.options = hc.PlanOptions(homotopy=hc.HomotopyOptions(steps=cfg.steps),
                                       limits_homotopy=hc.HomotopyOptions(steps=cfg.steps))
 
@@ -313,6 +330,12 @@ class Planner:
     def with_glide_ratio(self, ratio: float) -> Planner:
         """This planner with E0 = ``ratio`` (the online estimate's; every other setting and the warm-up kept)."""
         return self if ratio == self.cfg.glide_ratio else Planner(replace(self.cfg, glide_ratio=ratio))
+
+    def in_wind(self, wind: Wind) -> Planner:
+        """This planner planning in ``wind`` (the node's wind input; every other setting kept)."""
+        if wind == self.wind:
+            return self
+        return Planner(replace(self.cfg, wind_east=float(wind.east), wind_north=float(wind.north)))
 
     def solve_bound(self, turn: str = "", warm: bool = True) -> int:
         """Most linear solves of one :meth:`plan`, known before solving."""
@@ -333,6 +356,10 @@ class Planner:
             return self._failed(s, Status.INVALID_INPUT, reason, t0)
         turn = turn or self.cfg.turn
         try:
+            s = self._in_air(s)
+            reason = wind_reason(self.wind, horizontal_speed(s, self.cfg))
+            if reason:
+                return self._failed(s, Status.INFEASIBLE, reason, t0)
             # SI -> nondimensional: airspeed**2 and **3 raise OverflowError for airspeed > ~1e100 m/s
             goal = self.goal(s, previous, downrange)
             height = s.z - self.cfg.runway_elevation
@@ -348,7 +375,7 @@ class Planner:
             outcome = hc.plan(problem, self.options, turn=turn,
                               previous=hc.Candidate(previous.result, previous.stage, "") if warm else None,
                               previous_scale=previous.length / self._unit(s) if warm else 1.0)
-            outcome = prefer_branch(outcome, self._remaining(s, previous), self.cfg.branch_hysteresis)
+            outcome = prefer_branch(outcome, self._remaining(s, previous, goal.length), self.cfg.branch_hysteresis)
             if goal.gliding:
                 problem, outcome, goal = self._balance(s, goal, problem, outcome, turn)
             return self._choose(s, goal, problem, outcome, turn, t0)
@@ -376,26 +403,53 @@ class Planner:
         heading = abs(float(wrap_angle(frame.heading_to_runway(s.heading))))
         return -final <= xr <= 0.0 and abs(yr) <= ON_FINAL_CORRIDOR * final and heading <= ON_FINAL_HEADING
 
-    def _remaining(self, s: StateSample, previous: Plan | None) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+    def _remaining(self, s: StateSample, previous: Plan | None,
+                   length: float) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
         """What remains of an OK plan in force from the state's progress to its final point, ``(arc, x, y)`` in
-        the frame and unit of :meth:`problem` (None without one)."""
+        the frame and unit of :meth:`problem` for ``length`` m (in the air mass of now; None without one)."""
         if previous is None or not previous.ok:
             return None
         start, unit = progress(previous, s.x, s.y)[0], self._unit(s)
         keep = (previous.arc_length > start) & (previous.arc_length <= previous.downrange - previous.final_length)
         if np.count_nonzero(keep) < 2:
             return None
-        xr, yr = self.cfg.threshold.to_runway(previous.x[keep], previous.y[keep])
-        final = energy.final_length(*(float(v) for v in self.cfg.threshold.to_runway(s.x, s.y)), self.cfg.final_length)
         arc = previous.arc_length[keep]
-        return (arc - arc[0]) / unit, (np.asarray(xr) + final) / unit, np.asarray(yr) / unit
+        air = self._air(s, length)
+        ax, ay = to_air(previous.x[keep], previous.y[keep], arc - start, self.wind, horizontal_speed(s, self.cfg))
+        xr, yr = air.frame.to_runway(ax, ay)
+        return (arc - arc[0]) / unit, (np.asarray(xr) + air.final) / unit, np.asarray(yr) / unit
+
+    def _in_air(self, s: StateSample) -> StateSample:
+        """The state with its airspeed, not its ground speed (an Odometry sample in a wind: ``v_g - W``)."""
+        if not s.over_ground:
+            return s
+        v = s.airspeed if self.wind == Wind() else float(air_velocity(s.airspeed, s.heading, self.wind)[0])
+        return replace(s, airspeed=v, over_ground=False)
+
+    def _air(self, s: StateSample, length: float) -> AirRunway:
+        """The runway as the air mass sees it for a plan of ``length`` m from ``s`` (:mod:`.air_path`; still
+        air: the runway and the final)."""
+        xr, yr = self.cfg.threshold.to_runway(s.x, s.y)
+        final = energy.final_length(float(xr), float(yr), self.cfg.final_length)
+        return air_runway(self.cfg.threshold, self.wind, horizontal_speed(s, self.cfg), length, final)
+
+    def _air_heading(self, s: StateSample) -> float:
+        """The state's air heading (rad, ENU): the heading whose air velocity plus the wind is along its track."""
+        if self.wind == Wind():
+            return s.heading
+        return float(air_heading(s.heading, horizontal_speed(s, self.cfg), self.wind))
 
     def _shortest_goal(self, s: StateSample, goal: Goal) -> Goal:
         """``goal`` with the length D to the final point plus :data:`BEST_EFFORT_EXCESS`, not the energy's, and
         no height balance asked for (``height`` NaN): the best-effort path's."""
         p, unit = self.problem(s, goal.length), self._unit(s)
-        d = hc.shortest_length(p.x0, p.y0, p.psi0, p.limits.radius)
-        return replace(goal, length=goal.final + unit * d * (1.0 + BEST_EFFORT_EXCESS), height=math.nan)
+        if self.wind == Wind():
+            d = hc.shortest_length(p.x0, p.y0, p.psi0, p.limits.radius)
+            return replace(goal, length=goal.final + unit * d * (1.0 + BEST_EFFORT_EXCESS), height=math.nan)
+        air = self._air(s, goal.length)
+        shortest = shortest_air_length(self.cfg.threshold, self.wind, horizontal_speed(s, self.cfg), goal.final,
+                                       s.x, s.y, self._air_heading(s), p.limits.radius * unit)
+        return replace(goal, length=air.final + (shortest - air.final) * (1.0 + BEST_EFFORT_EXCESS), height=math.nan)
 
     def _unit(self, s: StateSample) -> float:
         """The solver's length unit for ``s`` (m): its distance to the final point."""
@@ -408,15 +462,14 @@ class Planner:
         replaying a plan's stages with :func:`homotopy_core.plan`): the state in the frame of the
         final point (the runway frame moved back by the final), in units of its distance to it,
         with the planning limits at its airspeed."""
-        frame = self.cfg.threshold
+        air = self._air(s, length)
+        frame, final, dist = air.frame, air.final, self._unit(s)
         xr, yr = frame.to_runway(s.x, s.y)
-        final = energy.final_length(float(xr), float(yr), self.cfg.final_length)
-        dist = math.hypot(xr + final, yr)
         limits = hc.Limits.of_aircraft(self.cfg.planning_bank, self.cfg.max_roll_rate, speed(s, self.cfg), dist)
         # a length at or below the final is shorter than any path: kept positive, so that D says INFEASIBLE
         core = max((length - final) / dist, SHORTEST_CORE)
         return hc.ApproachProblem(float(xr + final) / dist, float(yr) / dist,
-                                  float(frame.heading_to_runway(s.heading)), core, self.cfg.nodes,
+                                  float(frame.heading_to_runway(self._air_heading(s))), core, self.cfg.nodes,
                                   initial_curvature(s, self.cfg) * dist, limits)
 
     def _balance(self, s: StateSample, goal: Goal, problem: hc.ApproachProblem, outcome: hc.PlanOutcome,
@@ -450,7 +503,8 @@ class Planner:
                 turn: str, t0: float) -> Plan:
         """The first verified candidate by cost, else the verified geometric fallback, else the failure."""
         unit = self._unit(s)
-        done = {"shortest": outcome.shortest * unit + goal.final, "linear_solves": outcome.linear_solves,
+        done = {"shortest": outcome.shortest * unit + self._air(s, goal.length).final,
+                "linear_solves": outcome.linear_solves,
                 "linear_solve_bound": outcome.linear_solve_bound}
         if outcome.status is hc.SolveStatus.INFEASIBLE:
             # the planner's best-effort solve only at no solve yet (D said no at once): the bound holds
@@ -466,7 +520,7 @@ class Planner:
             if check.ok:
                 return replace(plan, solve_time=time.perf_counter() - t0, **done)
             rejected.append(f"{candidate.stage}: {check.failures[0]}")
-        fallback = self._geometric(s, goal, problem, outcome.flyable, turn)
+        fallback = self._geometric(s, goal, outcome.flyable, turn)
         if fallback is not None:
             return replace(fallback, solve_time=time.perf_counter() - t0, **done)
         return replace(self._failure(s, goal, outcome, rejected), solve_time=time.perf_counter() - t0, **done)
@@ -501,6 +555,8 @@ class Planner:
             if plan.flyable:
                 return plan, plan.linear_solves
             solves = plan.linear_solves
+        if self.wind != Wind():
+            return None, solves  # the geometric path's length would move its target: the planner's path only
         lim, unit = problem.limits, self._unit(s)
         length = hc.geometric.shortest_flyable_length(problem.x0, problem.y0, problem.psi0, problem.kappa0,
                                                       lim.kappa_max, lim.rate_max)
@@ -516,11 +572,14 @@ class Planner:
         return None, solves
 
     def _verify(self, s: StateSample, plan: Plan) -> hc.Verification:
-        frame, cfg = self.cfg.threshold, self.cfg
+        """The independent check on the air path (the ground path in still air): from the state at its air
+        heading to the air runway's threshold on its course (:mod:`.air_path`)."""
+        frame, cfg = self._air(s, plan.downrange).frame, self.cfg
         gliding = math.isfinite(plan.height_to_spend)
         glide = (plan.height_to_spend, cfg.glide_ratio, cfg.induced_share) if gliding else None
-        return hc.verify_path(plan.arc_length, plan.x, plan.y, plan.heading, plan.curvature, plan.curvature_rate,
-                              plan.bank_angle, start=(s.x, s.y, s.heading), end=(frame.x, frame.y, frame.course),
+        return hc.verify_path(plan.arc_length, plan.air_x, plan.air_y, plan.air_heading, plan.curvature,
+                              plan.curvature_rate, plan.bank_angle, start=(s.x, s.y, self._air_heading(s)),
+                              end=(frame.x, frame.y, frame.course),
                               length=plan.downrange, airspeed=plan.airspeed, max_bank=cfg.max_bank,
                               max_roll_rate=cfg.max_roll_rate, glide=glide)
 
@@ -528,40 +587,48 @@ class Planner:
         """A candidate of :func:`homotopy_core.plan` on :meth:`problem` as an ENU plan in SI with its final
         (status OK, not verified: :meth:`plan` verifies it)."""
         r, unit = candidate.result, self._unit(s)
-        scale = hc.Scaling(unit)
-        return self._enu_plan(s, Status.OK, "ok", goal, scale.to_metres(r.r), scale.to_metres(r.x) - goal.final,
+        scale, air = hc.Scaling(unit), self._air(s, goal.length)
+        return self._enu_plan(s, Status.OK, "ok", goal, air, scale.to_metres(r.r), scale.to_metres(r.x) - air.final,
                               scale.to_metres(r.y), r.psi, scale.curvature_to_si(r.kappa),
                               scale.curvature_rate_to_si(r.u), cost=scale.cost_to_si(r.cost),
                               residual_norm=r.residual_norm, turn_direction=r.turn_direction, result=r,
                               length=unit, stage=candidate.stage)
 
-    def _enu_plan(self, s: StateSample, status: Status, message: str, goal: Goal, arc: np.ndarray, xr: np.ndarray,
-                  yr: np.ndarray, psi: np.ndarray, kappa: np.ndarray, u: np.ndarray, **fields: object) -> Plan:
-        """A path to the final point (runway frame, SI) -> the ENU plan with its final, bank angle and rate at the
-        plan's airspeed, and the height along it by the glide model."""
-        arc, xr, yr, psi, kappa, u = energy.with_final(arc, xr, yr, psi, kappa, u, goal.final,
-                                                       energy.final_samples(goal.final, arc[-1], self.cfg.nodes))
-        frame, v = self.cfg.threshold, speed(s, self.cfg)
-        x, y = frame.to_enu(xr, yr)
+    def _enu_plan(self, s: StateSample, status: Status, message: str, goal: Goal, air: AirRunway, arc: np.ndarray,
+                  xr: np.ndarray, yr: np.ndarray, psi: np.ndarray, kappa: np.ndarray, u: np.ndarray,
+                  **fields: object) -> Plan:
+        """A path to the final point (the frame of the air runway ``air``, SI) -> the ENU plan with its final,
+        drifted onto the ground by the wind (:func:`.air_path.to_ground`), bank angle and rate at the plan's
+        airspeed from the air path's curvature, and the height along it by the glide model."""
+        arc, xr, yr, psi, kappa, u = energy.with_final(arc, xr, yr, psi, kappa, u, air.final,
+                                                       energy.final_samples(air.final, arc[-1], self.cfg.nodes))
+        frame, v, w = air.frame, speed(s, self.cfg), self.wind
+        ax, ay = frame.to_enu(xr, yr)
+        psi_a = frame.heading_to_enu(psi)
+        if w == Wind():
+            x, y, track = ax, ay, psi_a
+        else:
+            vh = horizontal_speed(s, self.cfg)
+            (x, y), track = to_ground(ax, ay, arc, w, vh), ground_track(psi_a, vh, w)
         bank = hc.bank_angle(kappa, v)
         height = self.glide.height_profile(arc, bank, s.z) + goal.speed_height * arc / arc[-1]
         margin = height[-1] - self.cfg.runway_elevation - self.cfg.arrival_height
         return Plan(status=status, message=message, frame_id=s.frame_id, stamp=s.stamp, downrange=float(arc[-1]),
-                    airspeed=v, arc_length=arc, x=x, y=y, heading=frame.heading_to_enu(psi), curvature=kappa,
+                    airspeed=v, arc_length=arc, x=x, y=y, heading=track, curvature=kappa,
                     curvature_rate=u, bank_angle=bank, bank_rate=hc.bank_rate(kappa, u, v), height=height,
-                    air_x=x, air_y=y,
+                    air_x=ax, air_y=ay, air_heading=psi_a, wind=(float(w.east), float(w.north)),
                     height_margin=float(margin), height_to_spend=goal.height, final_length=goal.final, **fields)
 
-    def _geometric(self, s: StateSample, goal: Goal, problem: hc.ApproachProblem, inside: hc.GeometricPath | None,
-                   turn: str) -> Plan | None:
+    def _geometric(self, s: StateSample, goal: Goal, inside: hc.GeometricPath | None, turn: str) -> Plan | None:
         """The verified geometric fallback, or None: the path the planner's last stage built a little inside
         the limits (``inside``), else one built at the limits; in glide mode its length re-balanced."""
         scale = hc.Scaling(self._unit(s))
         plan = None if inside is None else self._flyable_plan(s, goal, inside, scale, GEOMETRIC_MESSAGE)
         for _ in range(ENERGY_ITERATIONS if plan is None else 0):
+            problem = self.problem(s, goal.length)  # in a wind the target moves with the length
             lim = problem.limits
-            path = hc.flyable_path(problem.x0, problem.y0, problem.psi0, problem.kappa0, (goal.length - goal.final)
-                                   / scale.length, lim.kappa_max, lim.rate_max, self.cfg.nodes,
+            path = hc.flyable_path(problem.x0, problem.y0, problem.psi0, problem.kappa0,
+                                   problem.rf, lim.kappa_max, lim.rate_max, self.cfg.nodes,
                                    turn=hc.GEOMETRIC_TURN[turn])
             plan = self._flyable_plan(s, goal, path, scale, GEOMETRIC_MESSAGE)
             if plan is not None or not (goal.gliding and path.ok):
@@ -577,7 +644,8 @@ class Planner:
         if not path.ok:
             return None
         arc, kappa, u = scale.to_metres(path.s), scale.curvature_to_si(path.kappa), scale.curvature_rate_to_si(path.u)
-        plan = self._enu_plan(s, Status.OK, message, goal, arc, scale.to_metres(path.x) - goal.final,
+        air = self._air(s, goal.length)
+        plan = self._enu_plan(s, Status.OK, message, goal, air, arc, scale.to_metres(path.x) - air.final,
                               scale.to_metres(path.y), path.psi, kappa, u, cost=float(np.trapezoid(0.5 * u**2, arc)),
                               turn_direction=path.turn_direction, source="geometric")
         return plan if self._verify(s, plan).ok else None

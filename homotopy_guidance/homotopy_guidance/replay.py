@@ -14,6 +14,9 @@ make the same plans (the tests check count, statuses, stamps and arrays within 1
   conversion refuses) and ``due(t_k)`` -> ``plan`` again.
 * Bank commands: offline at the node's ``command_rate`` on the bag-time grid; live, whatever the
   node's command timer publishes on sim time.
+* The bag's ``wind`` estimates (if any) are taken before the clock step to the first sample at or
+  after them, at the clock before it (``accept_wind``, then ``due`` -> ``plan``), as the sim gives
+  them to the node.
 
 Offline (``--offline``) these calls are made directly, no DDS. Live, the replay publishes
 ``/clock`` and the recorded messages (their CDR bytes, unchanged) to ``homotopy_guidance_node``
@@ -115,11 +118,14 @@ def run_offline(source: StateSource, settings: Settings, out: OutputBag | None =
         _write(out, "approach_path", t_ns, msg)
         _write(out, "/diagnostics", t_ns, _diagnostics(name, guidance, now))
 
-    schedule = Schedule(guidance, settings.command_rate, on_plan)
+    schedule, winds, clock_ns = Schedule(guidance, settings.command_rate, on_plan), list(source.winds), None
     for t_ns, sample, _ in source:
+        while winds and winds[0][0] <= t_ns:  # taken at the clock before the sample's (as the sim gives them)
+            schedule.wind(t_ns if clock_ns is None else clock_ns, winds.pop(0)[1])
         for tick in schedule.ticks(t_ns):
             _offline_command(guidance, rec, out, tick, frame)
         schedule.clock(t_ns)
+        clock_ns = t_ns
         reason, _ = schedule.sample(t_ns, sample)
         rec.messages += 1
         if reason:
@@ -141,7 +147,7 @@ def _offline_command(guidance: Guidance, rec: Record, out: OutputBag | None, tic
 
 def _diagnostics(name: str, g: Guidance, now: float) -> Any:  # noqa: ANN401 -- an rclpy message
     return conversions.diagnostics(name, conversions.to_stamp(now), g.command(now, commit=False), g.last_attempt,
-                                   g.input_age(now), g.rejections, g.last_rejection, g.diagnostic_values())
+                                   g.input_age(now), g.rejections, g.last_rejection, *g.diagnostic_values(now))
 
 
 def _write(out: OutputBag | None, topic: str, t_ns: int, msg: Any) -> None:
@@ -384,12 +390,15 @@ def _drive(lock: LockStep, source: Any, rec: Record, rate: float,  # noqa: ANN40
     start_real, t0 = time.monotonic(), None
     for t_ns, sample, raw in source:
         if t0 is None:
-            t0 = t_ns
+            t0, winds = t_ns, list(source.winds)
             lock.preroll(t0)
         if rate > 0.0:
             lag = (t_ns - t0) * 1e-9 / rate - (time.monotonic() - start_real)
             if lag > 0.0:
                 lock.link.spin_until(lambda: False, lag)
+        while winds and winds[0][0] <= t_ns:  # before the clock step, as the sim gives them
+            _, wind, wind_raw = winds.pop(0)
+            lock.wind(wind_raw, wind)
         reason = lock.step(t_ns, raw, sample)
         rec.messages += 1
         if reason:

@@ -21,10 +21,12 @@ latency (``--noise``, ``--latency``, ``--seed`` or the scenario's ``sensors``) a
 node is given, never on the flight. The node is given the wind too, on topic ``wind``
 (``geometry_msgs/TwistWithCovarianceStamped``: the linear part the air mass's velocity in ENU, m/s,
 blowing toward, as MAVROS's ``/mavros/wind_estimation``; the covariance's linear diagonal the noise's
-variance), one per state, stamped and delayed as the state, published before it: the wind at the
-aircraft (constant and gust), or low-passed, biased and noisy (``--wind-lag``, ``--wind-bias``,
-``--wind-noise`` or the scenario's ``sensors.wind_*``). ``--seed`` seeds the sensor noise, the wind's
-noise (a stream of its own) and the gusts.
+variance), one per state, stamped and delayed as the state, published before the clock step of its
+tick (:meth:`homotopy_guidance.lockstep.LockStep.wind`): the wind at the aircraft (constant and
+gust), or low-passed, biased and noisy (``--wind-lag``, ``--wind-bias``, ``--wind-noise`` or the
+scenario's ``sensors.wind_*``). The node plans in the air mass of the wind it is given
+(docs/wind.md). ``--seed`` seeds the sensor noise, the wind's noise (a stream of its own) and the
+gusts.
 
 Time: lock-step on /clock (:mod:`homotopy_guidance.lockstep`, the live replay's protocol, against
 a mirror of the node's guidance). The sim owns the clock; at each tick of the node's command rate
@@ -73,11 +75,10 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from geometry_msgs.msg import TwistWithCovarianceStamped
 
 from homotopy_guidance import conversions
 from homotopy_guidance.aircraft import Aircraft, Environment, FlightState, InitialState, PointMass
-from homotopy_guidance.bags import AIRCRAFT_STATE, OutputBag, qos
+from homotopy_guidance.bags import AIRCRAFT_STATE, WIND, WIND_TOPIC, OutputBag, qos
 from homotopy_guidance.config import GuidanceConfig
 from homotopy_guidance.flight_figure import Profile, flight_figure
 from homotopy_guidance.following import LOW_HEIGHT_BANK
@@ -93,7 +94,6 @@ from homotopy_guidance.processes import (
     stop_node,
     unique_namespace,
 )
-from homotopy_guidance.qos import qos_profile_reliable
 from homotopy_guidance.scenario import (
     ModelEntry,
     Scenario,
@@ -102,6 +102,7 @@ from homotopy_guidance.scenario import (
     load_scenario,
     scenario_names,
 )
+from homotopy_guidance.wind import WindSample
 
 DT = 0.02
 """Longest integration step (s of sim time): each command tick is flown in equal steps up to this."""
@@ -129,8 +130,6 @@ JSBSIM = "jsbsim:"
 STATUS_NAMES = {s.value: s.name for s in Status}
 WIND_STREAM = 1
 """The wind noise's generator is seeded with (seed, WIND_STREAM): a stream apart from the state's noise."""
-WIND_TOPIC = "wind"
-WIND_TYPE = "geometry_msgs/msg/TwistWithCovarianceStamped"
 
 
 class SimError(Exception):
@@ -155,8 +154,14 @@ def _between(a: FlightState, b: FlightState, w: float, threshold: RunwayFrame) -
             "airspeed": a.airspeed + w * (b.airspeed - a.airspeed)}
 
 
+CROSSING_GATE = 300.0
+"""m: the threshold line crossed farther than this from the centreline is not the threshold (a path from
+abeam the runway may cross the line on its way out) and does not end the flight."""
+
+
 def threshold_crossing(threshold: RunwayFrame, before: FlightState, after: FlightState) -> dict[str, float] | None:
-    """Values interpolated where the step crosses the threshold line (along: < 0 -> >= 0), or None.
+    """Values interpolated where the step crosses the threshold line (along: < 0 -> >= 0) within
+    :data:`CROSSING_GATE` of the centreline, or None.
 
     ``height`` is that of the lowest point above the runway.
     """
@@ -164,7 +169,8 @@ def threshold_crossing(threshold: RunwayFrame, before: FlightState, after: Fligh
     a1, _, _ = runway_errors(threshold, after)
     if not (a0 < 0.0 <= a1):
         return None
-    return _between(before, after, -a0 / (a1 - a0), threshold)
+    crossing = _between(before, after, -a0 / (a1 - a0), threshold)
+    return crossing if abs(crossing["lateral"]) <= CROSSING_GATE else None
 
 
 def flight_end(threshold: RunwayFrame, before: FlightState, after: FlightState) -> dict[str, Any] | None:
@@ -188,38 +194,6 @@ def flight_end(threshold: RunwayFrame, before: FlightState, after: FlightState) 
 
 
 # ------------------------------------------------------------------------------ the sensors
-@dataclass(frozen=True)
-class WindSample:
-    """The wind the node is given (topic ``wind``): stamp (s), the air mass's velocity (m/s, ENU, blowing
-    toward) and the 1-sigma of its noise (m/s)."""
-
-    stamp: float
-    east: float
-    north: float
-    up: float
-    sigma: float = 0.0
-
-
-def wind_message(w: WindSample, frame_id: str) -> TwistWithCovarianceStamped:
-    """geometry_msgs/TwistWithCovarianceStamped of a wind sample, as MAVROS's ``/mavros/wind_estimation``:
-    linear = the velocity (ENU, blowing toward), the covariance's linear diagonal sigma**2, the rest 0."""
-    msg = TwistWithCovarianceStamped()
-    msg.header.stamp, msg.header.frame_id = conversions.to_stamp(w.stamp), frame_id
-    linear = msg.twist.twist.linear
-    linear.x, linear.y, linear.z = float(w.east), float(w.north), float(w.up)
-    covariance = np.zeros((6, 6))
-    covariance[0, 0] = covariance[1, 1] = covariance[2, 2] = w.sigma**2
-    msg.twist.covariance = covariance.ravel()
-    return msg
-
-
-def wind_of_message(msg: TwistWithCovarianceStamped) -> WindSample:
-    """The wind sample of a ``wind`` message (inverse of wind_message)."""
-    linear = msg.twist.twist.linear
-    return WindSample(conversions.to_seconds(msg.header.stamp), linear.x, linear.y, linear.z,
-                      math.sqrt(msg.twist.covariance[0]))
-
-
 class SensorChannel:
     """What the node is given: the flown state ``latency`` old, with seeded white noise, and the wind at
     the aircraft then, low-passed, biased and with seeded white noise of its own (Sensors)."""
@@ -344,8 +318,6 @@ def fly(lock: LockStep, sc: Scenario, aircraft: Aircraft, speed: float,
     s = aircraft.reset(sc.initial, environment_for(sc))
     flight = Flight(sc.name, aircraft.name, engine_running=s.engine_running, max_thrust=s.thrust)
     sensors = SensorChannel(sc.sensors, period_ns / NS, settings.guidance.frame_id)
-    wind_pub = lock.link.node.create_publisher(TwistWithCovarianceStamped, WIND_TOPIC,
-                                               qos_profile_reliable(RECORD_DEPTH))
     if progress is not None:
         progress.note("waiting for the guidance node (it loads the solver too) ...")
     lock.wait_ready()
@@ -355,14 +327,15 @@ def fly(lock: LockStep, sc: Scenario, aircraft: Aircraft, speed: float,
         t_ns = T0_NS + tick * period_ns
         if speed > 0.0:
             lock.link.spin_until(lambda: False, max(s.t / speed - (time.monotonic() - real0), 0.0))
+        measured = sensors.measure(t_ns / NS, s)
+        if measured is not None:  # the wind before the clock step: the tick's state and plans use it
+            sample, wind = measured
+            flight.winds.append((t_ns, wind))
+            lock.wind(conversions.wind_message(wind, sample.frame_id), wind)
         command = _command(lock, flight, t_ns)
         flight.truth.append(s)
-        measured = sensors.measure(t_ns / NS, s)
-        if measured is not None:  # the wind first: a plan the state causes may use it
-            sample, wind = measured
+        if measured is not None:
             flight.samples.append((t_ns, sample))
-            flight.winds.append((t_ns, wind))
-            wind_pub.publish(wind_message(wind, sample.frame_id))
             lock.sample(t_ns, conversions.sample_to_state(sample), sample)
         s = _fly_tick(aircraft, s, command, period_ns / NS, flight, settings.guidance.threshold)
         tick += 1
@@ -596,10 +569,10 @@ def record(flight: Flight, path: str | Path, frame_id: str, windy: bool) -> None
     with OutputBag(path) as bag:
         bag.add_topic("aircraft_state", AIRCRAFT_STATE, qos(reliable=False, depth=5))
         if windy:
-            bag.add_topic(WIND_TOPIC, WIND_TYPE, qos(depth=RECORD_DEPTH))
+            bag.add_topic(WIND_TOPIC, WIND, qos(depth=RECORD_DEPTH))
         for (t_ns, s), (_, w) in zip(flight.samples, flight.winds, strict=True):
             if windy:
-                bag.write_raw(WIND_TOPIC, t_ns, serialize_message(wind_message(w, frame_id)))
+                bag.write_raw(WIND_TOPIC, t_ns, serialize_message(conversions.wind_message(w, frame_id)))
             bag.write_raw("aircraft_state", t_ns, serialize_message(conversions.sample_to_state(s)))
 
 

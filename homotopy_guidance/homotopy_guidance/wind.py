@@ -112,3 +112,15 @@ def air_curvature(kappa: Values, track: Values, airspeed: Values, wind: Wind) ->
     heading = air_heading(track, airspeed, wind)
     gs = ground_speed(track, airspeed, wind)
     return np.multiply(kappa, gs**3) / (np.square(airspeed) * np.add(airspeed, wind.along(heading)))
+
+
+@dataclass(frozen=True)
+class WindSample:
+    """The wind the node is given (topic ``wind``): stamp (s), the air mass's velocity (m/s, ENU, blowing
+    toward) and the 1-sigma of its noise (m/s)."""
+
+    stamp: float
+    east: float
+    north: float
+    up: float
+    sigma: float = 0.0

@@ -8,6 +8,7 @@ reaches the threshold with |lateral error| <= 10 m, |track error| <= 2 deg and |
 limits.max_bank all the way (flown and commanded). JSBSim flights: tests/jsbsim.
 """
 
+import dataclasses
 import json
 import math
 import os
@@ -20,7 +21,7 @@ import numpy as np
 import pytest
 
 from homotopy_core import STANDARD_GRAVITY
-from homotopy_guidance import bags, replay, sim
+from homotopy_guidance import bags, conversions, replay, sim
 from homotopy_guidance.aircraft import (
     DrydenGusts,
     Environment,
@@ -35,7 +36,7 @@ from homotopy_guidance.flight_figure import draw_wind
 from homotopy_guidance.frames import FOOT, RunwayFrame
 from homotopy_guidance.params import BY_FIELD
 from homotopy_guidance.scenario import SCENARIO_DIR, Sensors, load_scenario, scenario_names
-from homotopy_guidance.wind import Wind, air_heading, ground_track
+from homotopy_guidance.wind import Wind, WindSample, air_heading, ground_track
 
 NAMES = scenario_names()
 STILL_AIR = [name for name in NAMES if not load_scenario(name).windy]
@@ -130,6 +131,8 @@ def test_threshold_crossing_interpolates():
     assert math.isclose(c["airspeed"], 51.0)
     assert sim.threshold_crossing(threshold, after, before) is None
     assert sim.flight_end(threshold, before, after)["kind"] == "crossing"
+    abeam = [dataclasses.replace(s, x=s.x + sim.CROSSING_GATE + 10.0) for s in (before, after)]
+    assert sim.threshold_crossing(threshold, *abeam) is None  # the line crossed abeam the runway: flying on
 
 
 def test_touchdown_short_and_stall_end_the_flight():
@@ -149,11 +152,11 @@ def test_sensors_delay_and_noise_the_state_the_node_gets():
     perfect = sim.SensorChannel(Sensors(), 0.05, "map")
     got, wind = perfect.measure(10.0, s[0])
     assert (got.stamp, got.x, got.z, got.airspeed, got.bank) == (10.0, 0.0, 500.0, 40.0, 0.02)
-    assert got.heading == pytest.approx(0.1, abs=1e-15) and wind == sim.WindSample(10.0, 0.0, 0.0, 0.0)
+    assert got.heading == pytest.approx(0.1, abs=1e-15) and wind == WindSample(10.0, 0.0, 0.0, 0.0)
     late = sim.SensorChannel(Sensors(latency_s=0.1), 0.05, "map")
     out = [late.measure(10.0 + 0.05 * k, x) for k, x in enumerate(s)]
     assert out[:2] == [None, None] and out[2][0].x == 0.0 and out[2][0].stamp == 10.0 and out[5][0].x == 30.0
-    assert out[5][1] == sim.WindSample(10.15, 0.0, 3.0, 0.0)  # the wind of the same (late) state
+    assert out[5][1] == WindSample(10.15, 0.0, 3.0, 0.0)  # the wind of the same (late) state
     noisy = [sim.SensorChannel(Sensors(position_m=2.0, heading_deg=1.0, seed=3), 0.05, "map") for _ in range(2)]
     a, b = ([n.measure(10.0, x)[0] for x in s] for n in noisy)
     assert a == b and a[0].x != 0.0 and a[0].airspeed == 40.0  # seeded; no speed noise asked
@@ -169,7 +172,7 @@ def test_the_wind_the_node_gets_is_true_biased_noisy_or_lagged():
     assert np.allclose(w.mean(axis=0), [-2.0, 1.0, 0.5, 0.5], atol=0.03) and np.allclose(w[:, :3].std(axis=0), 0.5,
                                                                                           rtol=0.05)
     again = sim.SensorChannel(Sensors(wind_bias_east=3.0, wind_bias_north=-1.0, wind_noise_ms=0.5, seed=8), 0.05, "m")
-    assert again.measure(0.0, s[0])[1] == sim.WindSample(0.0, *w[0, :3], 0.5)
+    assert again.measure(0.0, s[0])[1] == WindSample(0.0, *w[0, :3], 0.5)
     step = [FlightState(0.05 * k, 0.0, 0.0, 500.0, 0.0, 40.0, 0.0, wind_east=10.0 * (k > 0)) for k in range(41)]
     lagged = sim.SensorChannel(Sensors(wind_lag_s=2.0), 0.05, "m")
     east = [lagged.measure(0.05 * k, x)[1].east for k, x in enumerate(step)]
@@ -178,13 +181,13 @@ def test_the_wind_the_node_gets_is_true_biased_noisy_or_lagged():
 
 def test_the_wind_message_is_mavros_wind_estimation_both_ways():
     """ENU m/s blowing toward in twist.linear, the noise's variance on the covariance's linear diagonal."""
-    w = sim.WindSample(12.25, -3.0, 4.0, 0.5, 0.2)
-    msg = sim.wind_message(w, "map")
+    w = WindSample(12.25, -3.0, 4.0, 0.5, 0.2)
+    msg = conversions.wind_message(w, "map")
     assert (msg.header.frame_id, msg.header.stamp.sec, msg.header.stamp.nanosec) == ("map", 12, 250_000_000)
     linear = msg.twist.twist.linear
     assert (linear.x, linear.y, linear.z) == (-3.0, 4.0, 0.5) and msg.twist.twist.angular.z == 0.0
     assert np.array_equal(np.reshape(msg.twist.covariance, (6, 6)), np.diag([0.2**2] * 3 + [0.0] * 3))
-    assert sim.wind_of_message(msg) == w
+    assert conversions.wind_of_message(msg) == w
 
 
 # ------------------------------------------------------------------------------ gusts
@@ -384,9 +387,9 @@ def test_two_runs_give_the_same_flight(ros_env):
 
 
 def test_a_wind_flight_publishes_and_records_the_wind_it_gives(tmp_path, ros_env):
-    """crosswind_final with a 3 m/s error on the wind given: the path following flies the still-air plan's
-    ground track onto the runway (the bar), the bag holds one wind per state, stamped as it, the wind plus
-    the bias."""
+    """crosswind_final with a 3 m/s error on the wind given: the node plans in the air mass of the wind it
+    is given and flies the ground track onto the runway (the bar); the bag holds one wind per state,
+    stamped as it, the wind plus the bias."""
     bag, png = tmp_path / "flight", tmp_path / "wind.png"
     proc = run_sim("--scenario", "crosswind_final", "--wind-bias=-3,0", "--json", "--quiet", "--record", str(bag),
                    "--report", str(png), env=ros_env)
@@ -396,8 +399,8 @@ def test_a_wind_flight_publishes_and_records_the_wind_it_gives(tmp_path, ros_env
     assert abs(r["lateral_error_m"]) <= 10.0 and abs(r["track_error_deg"]) <= 2.0
     states, winds = bags.read_states(bag), bags.read_topic(bag, "wind")
     assert len(winds) == len(states) == r["bank_commands"] and [t for t, _ in winds] == [t for t, _ in states]
-    first = sim.wind_of_message(winds[0][1])
-    assert first == sim.WindSample(states[0][1].stamp, -3.0, -10.0, 0.0, 0.0)
+    first = conversions.wind_of_message(winds[0][1])
+    assert first == WindSample(states[0][1].stamp, -3.0, -10.0, 0.0, 0.0)
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
