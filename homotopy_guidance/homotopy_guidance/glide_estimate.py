@@ -49,6 +49,10 @@ from .energy import GlideModel
 ESTIMATE_RANGE = (0.5, 1.5)
 """The window's glide ratio is taken within these shares of the parameter's: a book value wrong by more is a
 wrong configuration, not a glide to plan on."""
+MIN_SPACING = 0.04
+"""s: a sample sooner than this after the last one taken is left out, so that the window (and its fit at
+every sample) holds at most ``window / MIN_SPACING`` samples whatever the input rate (all of them at
+the sim's 20 Hz; one in 32 at 800 Hz)."""
 MAX_SPEED = 400.0
 """m/s: a sample faster than this (the ``airspeed`` parameter's range) is left out."""
 JUMP_SPEED = 2.0
@@ -187,12 +191,13 @@ class GlideEstimator:
 
     def update(self, t: float, x: float, y: float, height: float, airspeed: float, bank: float) -> None:
         """Add a sample: time (s), ENU position and height (m), true airspeed (m/s), bank (rad). Samples
-        with a non-finite value, an airspeed not in (0, MAX_SPEED] or a time not after the last are left out; one
-        that cannot follow the last in flight (:func:`continues`) starts a new window."""
+        with a non-finite value, an airspeed not in (0, MAX_SPEED] or a time less than MIN_SPACING after
+        the last are left out; one that cannot follow the last in flight (:func:`continues`) starts a new
+        window."""
         if not all(math.isfinite(v) for v in (t, x, y, height, airspeed, bank)) or not 0.0 < airspeed <= MAX_SPEED:
             return
-        if self._last is not None and t <= self._last.t:
-            return
+        if self._last is not None and t - self._last.t < MIN_SPACING:
+            return  # not after the last (or too soon: the window stays small at any input rate)
         sample = GlideSample(t, x, y, height, airspeed, bank)
         last, self._last = self._last, sample
         if last is None or not continues(last, sample, self.params.max_gap):

@@ -14,7 +14,7 @@ from homotopy_guidance import following_sim
 from homotopy_guidance.config import GuidanceConfig
 from homotopy_guidance.energy import GlideModel
 from homotopy_guidance.following import LOW_HEIGHT_BANK, FollowingParams, PathFollower, l1_correction
-from homotopy_guidance.glide_estimate import GlideEstimateParams, GlideEstimator
+from homotopy_guidance.glide_estimate import MIN_SPACING, GlideEstimateParams, GlideEstimator
 from homotopy_guidance.guidance import Guidance
 from homotopy_guidance.planner import Planner, StateSample, Status, prefer_branch
 
@@ -197,3 +197,15 @@ def test_a_faulty_speed_gives_a_finite_command_within_the_limits():
     estimator.update(0.0, 0.0, 0.0, 1000.0, 1e300, 0.0)
     glide(estimator, 10.0, 30.0, t0=0.1)
     assert estimator.estimate == pytest.approx(10.0, rel=0.01)
+
+
+def test_the_estimate_window_stays_small_at_any_input_rate():
+    params = GlideEstimateParams(GlideModel(10.0, 0.5))
+    slow, fast = GlideEstimator(params), GlideEstimator(params)
+    sink = 40.0 * math.sin(math.atan(1.0 / 8.0))
+    for rate, estimator in ((20.0, slow), (800.0, fast)):
+        for k in range(round(40.0 * rate)):
+            t = k / rate
+            estimator.update(t, 40.0 * t, 0.0, 1500.0 - sink * t, 40.0, 0.0)
+    assert fast.estimate == pytest.approx(slow.estimate, rel=0.01) and slow.estimate == pytest.approx(8.0, rel=0.02)
+    assert len(fast._window) <= params.window / MIN_SPACING + 1
