@@ -92,7 +92,9 @@ jsbsim-mc: setup
 # downrange, planned in glide mode with the node's energy defaults, OK plans verified with the glide check, coverage
 # by the energy-aware bound; the same 4000 states at reserves 0 10 20 30 m (the trade-off table), report
 # docs/envelope_energy.md (+ docs/envelope_energy_*.png), summary build/envelope/energy.json. Exit code 1 on a false OK.
-.PHONY: envelope envelope-large envelope-energy
+# envelope-wind: the sweep of `make envelope` with every state in its own wind (0-20 m/s, any direction; issue 19),
+# labelled by the bound to the moving target; report docs/envelope_wind.md (+ maps). Exit code 1 on a false OK.
+.PHONY: envelope envelope-large envelope-energy envelope-wind
 envelope: setup
 	mkdir -p build/envelope
 	$(ACTIVATE) && OPENBLAS_NUM_THREADS=1 homotopy_guidance_envelope --workers 2 --scaling \
@@ -107,6 +109,11 @@ envelope-energy: setup
 	mkdir -p build/envelope
 	$(ACTIVATE) && OPENBLAS_NUM_THREADS=1 homotopy_guidance_envelope --energy --reserve 0 10 20 30 --workers 2 \
 		--report docs/envelope_energy.md --json build/envelope/energy.json
+
+envelope-wind: setup
+	mkdir -p build/envelope
+	$(ACTIVATE) && OPENBLAS_NUM_THREADS=1 homotopy_guidance_envelope --wind-speed 0 20 --workers 2 \
+		--report docs/envelope_wind.md --json build/envelope/wind.json
 
 clean:
 	rm -rf .venv ros2_ws/build ros2_ws/install ros2_ws/log build .pytest_cache .ruff_cache .hypothesis

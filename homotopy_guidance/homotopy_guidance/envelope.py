@@ -84,14 +84,17 @@ from typing import Any, NamedTuple, Protocol
 import numpy as np
 
 import homotopy_core as hc
+from homotopy_core import verify as hc_verify
 from homotopy_core.dubins import radius_for, shortest_length, shortest_path
 from homotopy_core.verify import Verification, verify_path
 
+from .air_path import MAX_WIND, air_runway
 from .config import GuidanceConfig
 from .energy import final_length, height_to_spend
 from .outputs import OutputError, check_output_path, check_report_path
 from .params import BY_FIELD, default
 from .planner import Plan, Planner, StateSample, Status
+from .wind import Wind
 
 PROG = "homotopy_guidance_envelope"
 ENERGY_BOUND = "energy"
@@ -126,6 +129,8 @@ ARRIVAL_HEIGHT = default("arrival_height")
 """m over the threshold a gliding plan arrives at (the node's default, --energy)."""
 INDUCED_SHARE = default("induced_share")
 """f of the glide model the node plans with (--energy): the glide check's."""
+GROUND_DRIFT_TOL = 1.0
+"""m: the ground path of a plan in a wind may differ this much from its air path drifted by the wind."""
 SHORT_OF_ENERGY = "short by "
 """How the message of a plan INFEASIBLE for want of height starts (glide mode)."""
 
@@ -173,9 +178,14 @@ DIMENSIONS: tuple[Dimension, ...] = (
     Dimension("initial_bank_fraction", "-", -0.5, 0.5, (-1.0, 1.0),
               "initial bank as a fraction of the state's bank limit", 1.0),
     Dimension("downrange_ratio", "-", 1.02, 6.0, (0.01, 100.0), "downrange (path length) / distance"),
+    Dimension("wind_speed", "m/s", 0.0, 0.0, (0.0, MAX_WIND), "wind speed (the air mass's; 0: still air)"),
+    Dimension("wind_direction", "deg", -180.0, 180.0, (-360.0, 360.0),
+              "direction the wind blows toward, counter-clockwise from the landing course", DEG),
 )
 """The envelope, in draw order: append new dimensions at the end (earlier draws then stay the same)."""
 BY_DIMENSION = {d.name: d for d in DIMENSIONS}
+CALM = {"wind_speed": 0.0, "wind_direction": 0.0}
+"""The wind dimensions' values of a state recorded before they existed (still air)."""
 
 
 def _number_text(v: float) -> str:
@@ -313,6 +323,33 @@ class EnvelopeState:
         return self.values["initial_bank_fraction"] * self.max_bank
 
     @property
+    def wind(self) -> Wind:
+        """The air mass's velocity (m/s, ENU = the runway frame here, blowing toward)."""
+        speed, toward = self.values["wind_speed"], self.values["wind_direction"]
+        return Wind(speed * math.cos(toward), speed * math.sin(toward)) if speed > 0.0 else Wind()
+
+    @property
+    def horizontal_airspeed(self) -> float:
+        """V_h [m/s]: the airspeed in the fixed mode, V cos(gamma) = V / hypot(1, 1/E0) gliding."""
+        v = self.airspeed
+        return v if self.energy is None else v / math.hypot(1.0, 1.0 / self.energy.glide_ratio)
+
+    @property
+    def air_heading(self) -> float:
+        """The air heading [rad] that makes good the state's heading (its ground track) in its wind:
+        ``chi0 - asin(W_cross(chi0) / V_h)`` (the heading itself in still air)."""
+        w = self.wind
+        return self.heading - math.asin((-w.east * math.sin(self.heading) + w.north * math.cos(self.heading))
+                                        / self.horizontal_airspeed)
+
+    def air_threshold(self, length: float) -> tuple[float, float, float]:
+        """Where the air mass has the threshold when an air path of ``length`` m reaches it (``-W T``, T =
+        length / V_h; m, runway frame) and the air heading ``-asin(W_cross / V_h)`` that flies the course 0
+        over the ground: the end of the air path (the threshold itself in still air)."""
+        w, t = self.wind, length / self.horizontal_airspeed
+        return -w.east * t, -w.north * t, -math.asin(w.north / self.horizontal_airspeed)
+
+    @property
     def z(self) -> float:
         """Height [m] (ENU z): the runway's without an energy (not used in the fixed downrange mode); with one,
         the height whose wings-level glide is ``downrange_ratio * distance`` over the arrival height."""
@@ -341,7 +378,11 @@ class EnvelopeState:
         return StateSample(0.0, FRAME_ID, self.x, self.y, self.z, self.heading, self.airspeed, self.bank0)
 
     def config(self) -> GuidanceConfig:
-        return config_for(self.max_bank, self.max_roll_rate, self.energy)
+        return config_for(self.max_bank, self.max_roll_rate, self.energy, self.wind)
+
+    def planner(self) -> Planner:
+        """This process's planner for the state's limits, energy setting and wind."""
+        return planner_for(self.max_bank, self.max_roll_rate, self.energy).in_wind(self.wind)
 
     def to_json(self) -> dict[str, Any]:
         data = {"id": self.id, **self.values}
@@ -355,6 +396,7 @@ class EnvelopeState:
             data = {"id": data.get("id", -1), **data["state"], "energy": data.get("energy")}
         if not isinstance(data, dict):
             raise UsageError("a state must be a JSON object with the dimensions' values")
+        data = {**CALM, **data}
         missing = [d.name for d in DIMENSIONS if d.name not in data]
         if missing:
             raise UsageError(f"the state has no {', '.join(missing)}")
@@ -366,8 +408,10 @@ class EnvelopeState:
             raise UsageError(f"a state value is not a number: {err}") from err
 
 
-def config_for(max_bank: float, max_roll_rate: float, energy: Energy | None = None) -> GuidanceConfig:
-    """The guidance configuration of a state's limits: runway at the origin, course 0, both turns.
+def config_for(max_bank: float, max_roll_rate: float, energy: Energy | None = None,
+               wind: Wind = Wind()) -> GuidanceConfig:  # noqa: B008 -- a frozen dataclass
+    """The guidance configuration of a state's limits: runway at the origin, course 0, both turns, in ``wind``
+    (the ``wind.*`` parameters).
 
     Without ``energy``: the downrange given (fixed mode), no final and no planning margin, so that the
     plan's problem is the one the bounds D and "feasible" are defined on (the constrained-planning
@@ -377,10 +421,11 @@ def config_for(max_bank: float, max_roll_rate: float, energy: Energy | None = No
     if energy is None:
         return GuidanceConfig(frame_id=FRAME_ID, runway_x=0.0, runway_y=0.0, runway_course=0.0,
                               max_bank=max_bank, max_roll_rate=max_roll_rate, turn="auto", downrange_mode="fixed",
-                              final_length=0.0, planning_margin=0.0)
+                              final_length=0.0, planning_margin=0.0, wind_east=wind.east, wind_north=wind.north)
     return GuidanceConfig(frame_id=FRAME_ID, runway_x=0.0, runway_y=0.0, runway_course=0.0,
                           max_bank=max_bank, max_roll_rate=max_roll_rate, turn="auto", downrange_mode="glide",
-                          glide_ratio=energy.glide_ratio, reserve=energy.reserve)
+                          glide_ratio=energy.glide_ratio, reserve=energy.reserve,
+                          wind_east=wind.east, wind_north=wind.north)
 
 
 # ------------------------------------------------------------------------------ feasibility bounds
@@ -422,17 +467,19 @@ plus the roll-out from the initial bank (V |bank0| / max_roll_rate)."""
 
 @dataclass(frozen=True)
 class DubinsBound:
-    """The project's definition: D is the Dubins length with the bank limit's turn radius."""
+    """The project's definition: D is the Dubins length with the bank limit's turn radius (in a wind, to the
+    moving target of the state's downrange L: :func:`moving_target_shortest`)."""
 
     name: str = "dubins"
     description: str = (
-        "D = Dubins shortest path with R = V^2 / (g tan max_bank) to the threshold on the runway heading; "
+        "D = Dubins shortest path with R = V^2 / (g tan max_bank) to the threshold on the runway heading (in a wind: "
+        "in the air mass, to the moving target of the state's downrange); "
         f"feasible: downrange >= max({FEASIBLE_RATIO:g} D, D + {ROLL_TURNS:g} V max_bank / max_roll_rate "
         "+ V |bank0| / max_roll_rate); marginal: D <= downrange below that; infeasible: downrange < D")
 
     def label(self, state: EnvelopeState) -> BoundResult:
         v, rate = state.airspeed, state.max_roll_rate
-        d = shortest_length(state.x, state.y, state.heading, radius_for(v, state.max_bank))
+        d = moving_target_shortest(state, radius_for(v, state.max_bank), state.downrange)
         required = max(FEASIBLE_RATIO * d, d + ROLL_TURNS * v * state.max_bank / rate + v * abs(state.bank0) / rate)
         return BoundResult(label_for(state.downrange, d, required), d, required)
 
@@ -467,8 +514,8 @@ class EnergyBound:
     def label(self, state: EnvelopeState) -> BoundResult:
         if state.energy is None:
             raise ValueError("the energy bound labels the states of an --energy sweep only")
-        planner = planner_for(state.max_bank, state.max_roll_rate, state.energy)
-        shortest, turns = final_approach(planner, state.sample())
+        planner = state.planner()
+        shortest, turns = final_approach(planner, state)
         v, rate = state.airspeed, state.max_roll_rate
         rolls = ROLL_TURNS * v * planner.cfg.planning_bank / rate + v * abs(state.bank0) / rate
         required = max(FEASIBLE_RATIO * shortest, shortest + rolls) + turns
@@ -478,20 +525,33 @@ class EnergyBound:
         return BoundResult(label, shortest, required)
 
 
-def final_approach(planner: Planner, sample: StateSample) -> tuple[float, float]:
+def final_approach(planner: Planner, state: EnvelopeState) -> tuple[float, float]:
     """D_E [m] of a state and what the turns of its Dubins path cost [m of wings-level length] (:class:`EnergyBound`).
 
     D_E: the final plus the Dubins shortest path to the final point with the planner's turn radius, on
-    :meth:`Planner.problem` (the numbers of ``Plan.shortest``, in the same order); the cost: the glide
-    model's :meth:`~homotopy_guidance.energy.GlideModel.turn_length` of int kappa^2 ds = theta / R_p.
+    :meth:`Planner.problem` for the state's glide length (the numbers of ``Plan.shortest``, in the same
+    order; in a wind the final point of the air runway of that length and the final's air length,
+    :func:`~homotopy_guidance.air_path.air_runway`); the cost: the glide model's
+    :meth:`~homotopy_guidance.energy.GlideModel.turn_length` of int kappa^2 ds = theta / R_p.
     """
-    problem, unit = planner.problem(sample, 0.0), planner._unit(sample)
+    sample = state.sample()
+    problem, unit = planner.problem(sample, state.downrange), planner._unit(sample)
     radius = problem.limits.radius
     path = shortest_path(problem.x0, problem.y0, problem.psi0, radius)
     xr, yr = planner.cfg.threshold.to_runway(sample.x, sample.y)
     final = final_length(float(xr), float(yr), planner.cfg.final_length)
+    final = air_runway(planner.cfg.threshold, state.wind, state.horizontal_airspeed, state.downrange, final).final
     turned = sum(length for piece, length in zip(path.word, path.segments, strict=True) if piece != "S") / radius
     return path.length * unit + final, planner.glide.turn_length(turned / (radius * unit), sample.airspeed)
+
+
+def moving_target_shortest(state: EnvelopeState, radius: float, length: float) -> float:
+    """D [m]: the Dubins length (turn radius ``radius`` m) from the state at its air heading to the end of its air
+    path of ``length`` m (:meth:`EnvelopeState.air_threshold`; the threshold in still air)."""
+    tx, ty, course = state.air_threshold(length)
+    c, s = math.cos(course), math.sin(course)
+    dx, dy = state.x - tx, state.y - ty
+    return shortest_length(c * dx + s * dy, -s * dx + c * dy, state.air_heading - course, radius)
 
 
 def label_for(downrange: float, shortest: float, required: float) -> Label:
@@ -564,15 +624,46 @@ def verify_plan(plan: Plan, state: EnvelopeState) -> Verification:
     With an energy, the glide check too: the path (its length is the plan's) must cost by the glide model
     the height the state has to spend, :attr:`EnvelopeState.height_to_spend` (the sweep's own number, not
     the plan's ``Plan.height_to_spend``), so that it arrives with the reserve over the arrival height.
+    In a wind the check is on the air path (``air_x``, ``air_y``, ``air_heading``), from the state at its
+    air heading to the moving target (:meth:`EnvelopeState.air_threshold`, computed here from the state's
+    wind, not the planner's), and the ground path must be that air path drifted by the wind
+    (:func:`ground_failures`).
     """
     energy = state.energy
     glide = None if energy is None else (state.height_to_spend, energy.glide_ratio, INDUCED_SHARE)
-    return verify_path(
-        plan.arc_length, plan.x, plan.y, plan.heading, plan.curvature, plan.curvature_rate, plan.bank_angle,
-        start=(state.x, state.y, state.heading), end=RUNWAY_END,
-        length=state.downrange if energy is None else plan.downrange,
-        airspeed=plan.airspeed, max_bank=state.max_bank, max_roll_rate=state.max_roll_rate, glide=glide,
+    length = state.downrange if energy is None else plan.downrange
+    windy = state.wind != Wind()
+    check = verify_path(
+        plan.arc_length, plan.air_x if windy else plan.x, plan.air_y if windy else plan.y,
+        plan.air_heading if windy else plan.heading, plan.curvature, plan.curvature_rate, plan.bank_angle,
+        start=(state.x, state.y, state.air_heading), end=state.air_threshold(length) if windy else RUNWAY_END,
+        length=length, airspeed=plan.airspeed, max_bank=state.max_bank, max_roll_rate=state.max_roll_rate,
+        glide=glide,
     )
+    more = ground_failures(plan, state, length) if windy else []
+    return replace(check, ok=check.ok and not more, failures=check.failures + tuple(more)) if more else check
+
+
+def ground_failures(plan: Plan, state: EnvelopeState, length: float) -> list[str]:
+    """Why the ground path of a plan in a wind is not its air path drifted onto the ground (``p_a + W s / V_h``,
+    within :data:`GROUND_DRIFT_TOL`) ending at the threshold along the course (the verification's end
+    tolerances); [] if it is."""
+    w, vh = state.wind, state.horizontal_airspeed
+    t = np.asarray(plan.arc_length) / vh
+    drift = float(np.max(np.hypot(plan.x - (plan.air_x + w.east * t), plan.y - (plan.air_y + w.north * t))))
+    end = math.hypot(plan.x[-1] - RUNWAY_END[0], plan.y[-1] - RUNWAY_END[1])
+    track = abs(math.remainder(float(plan.heading[-1]) - RUNWAY_END[2], 2.0 * math.pi))
+    end_tol = max(hc_verify.END_POSITION_TOL, hc_verify.END_POSITION_REL_TOL * length)
+    failures = []
+    if not drift <= GROUND_DRIFT_TOL:
+        failures.append(f"ground path is {drift:.3g} m from the air path drifted by the wind "
+                        f"(tol {GROUND_DRIFT_TOL:g})")
+    if not end <= end_tol:
+        failures.append(f"ground path ends {end:.3g} m from the threshold (tol {end_tol:.3g})")
+    if not track <= hc_verify.END_HEADING_TOL:
+        failures.append(f"ground track at the threshold is {math.degrees(track):.3g} deg off the course "
+                        f"(tol {math.degrees(hc_verify.END_HEADING_TOL):g})")
+    return failures
 
 
 def _finite_or_none(v: float) -> float | None:
@@ -623,7 +714,7 @@ def plan_state(state: EnvelopeState) -> tuple[Plan, dict[str, Any]]:
     wall time, it does not grow when other processes share the core.
     """
     t0 = time.thread_time()
-    planner = planner_for(state.max_bank, state.max_roll_rate, state.energy)
+    planner = state.planner()
     plan = planner.plan(state.sample(), downrange=state.downrange if state.energy is None else 0.0)
     record = outcome(state, plan)
     record["cpu_time"] = time.thread_time() - t0
@@ -939,9 +1030,10 @@ def alpha_paths(state: EnvelopeState, length: float | None = None) -> list[Branc
     runway frame, moved back by the final with --energy), unit length = the distance to it, the path
     length ``length`` [m, the final included] (default: the state's downrange), ``turn_branches`` of
     the runway-frame heading, kappa0 from the (clamped) initial bank, the configured nodes and
-    homotopy steps; the limits are not in it (they are checked on the result).
+    homotopy steps; the limits are not in it (they are checked on the result). In a wind: the air
+    runway's frame (the path in the air mass; the final its ground length).
     """
-    planner = planner_for(state.max_bank, state.max_roll_rate, state.energy)
+    planner = state.planner()
     sample = state.sample()
     problem = planner.problem(sample, state.downrange if length is None else length)
     unit = planner._unit(sample)

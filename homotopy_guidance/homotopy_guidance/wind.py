@@ -16,8 +16,8 @@ track chi. With ``W_cross = -W_E sin(chi) + W_N cos(chi)`` (the wind to the left
   :func:`air_curvature`).
 
 The simulator's aircraft fly in the wind with these (:mod:`homotopy_guidance.aircraft`,
-:mod:`homotopy_guidance.jsbsim_aircraft`). The planner plans in still air: its plans are ground
-paths, and a wind the aircraft meets is corrected only by replanning.
+:mod:`homotopy_guidance.jsbsim_aircraft`); the planner plans in the air mass with them
+(:mod:`homotopy_guidance.air_path`).
 """
 
 from __future__ import annotations

@@ -184,10 +184,12 @@ def test_a_state_depends_on_the_seed_and_its_id_only() -> None:
 
 # ------------------------------------------------------------------------------ verification
 def _state(bearing_deg: float, heading_deg: float, distance: float, ratio: float, bank_fraction: float = 0.0,
-           airspeed: float = 50.0) -> EnvelopeState:
+           airspeed: float = 50.0, wind: tuple[float, float] = (0.0, 0.0)) -> EnvelopeState:
+    """A state; ``wind``: (speed m/s, direction it blows toward, deg from the landing course)."""
     values = {"distance": distance, "bearing": math.radians(bearing_deg), "heading": math.radians(heading_deg),
               "airspeed": airspeed, "max_bank": math.radians(30.0), "max_roll_rate": math.radians(20.0),
-              "initial_bank_fraction": bank_fraction, "downrange_ratio": ratio}
+              "initial_bank_fraction": bank_fraction, "downrange_ratio": ratio,
+              "wind_speed": wind[0], "wind_direction": math.radians(wind[1])}
     assert set(values) == {d.name for d in DIMENSIONS}
     return EnvelopeState(0, values)
 
@@ -218,6 +220,32 @@ def test_the_tools_verification_rejects_corrupted_plans() -> None:
     assert any("polyline length" in f for f in outcome(longer, plan)["failures"])
 
 
+def test_in_a_wind_the_air_path_is_verified_to_the_moving_target_and_the_ground_path_to_the_threshold() -> None:
+    state = _state(150.0, 30.0, 5000.0, 2.0, wind=(15.0, 60.0))
+    plan, record = plan_state(state)
+    assert plan.ok and record["verified"] is True and record["failures"] == []
+    assert plan.wind == pytest.approx((state.wind.east, state.wind.north))
+    bound = envelope.bound_named("dubins").label(state)
+    assert record["shortest"] == pytest.approx(bound.shortest, abs=1e-6)  # the planner's D is the tool's
+    corruptions = {
+        "ground path is": replace(plan, x=plan.x + 5.0),  # not the air path drifted by the wind
+        "ground track at the threshold": _corrupt(plan, "heading", -1, lambda v: v + math.radians(1.0)),
+        "ends": _corrupt(plan, "air_y", -1, lambda v: v + 30.0),  # the air path misses the moving target
+        "starts": replace(plan, air_heading=plan.heading),  # the ground track is not the air heading
+    }
+    for expected, bad in corruptions.items():
+        failures = outcome(state, bad)["failures"]
+        assert any(f.startswith(expected) for f in failures), (expected, failures)
+    calm = replace(state, values={**state.values, "wind_speed": 0.0})
+    assert outcome(calm, plan)["verified"] is False  # a windy plan is not the still-air plan
+
+
+def test_a_state_recorded_before_the_wind_dimensions_is_in_still_air() -> None:
+    values = {k: v for k, v in _state(150.0, 30.0, 5000.0, 2.0).values.items() if not k.startswith("wind")}
+    state = EnvelopeState.from_json({"id": 3, **values})
+    assert state.wind == envelope.Wind() and state.values["wind_speed"] == 0.0
+
+
 # ------------------------------------------------------------------------------ feasibility bounds
 def test_the_dubins_bound_labels_known_states() -> None:
     bound = envelope.bound_named("dubins")
@@ -233,6 +261,19 @@ def test_the_dubins_bound_labels_known_states() -> None:
     banked = bound.label(_state(180.0, 0.0, 1000.0, 1.5, bank_fraction=0.5, airspeed=80.0))
     assert banked.required == pytest.approx(1000.0 + 80.0 * (4.0 * 1.5 + 0.75))
     assert banked.label is Label.MARGINAL
+
+
+def test_the_dubins_bound_in_a_headwind_is_to_the_moving_target() -> None:
+    bound = envelope.bound_named("dubins")
+    # straight in 5 km at V 50 m/s into a 10 m/s headwind: the air path of L m ends where the air mass has
+    # the threshold after L / V s, 10 L / 50 m beyond it: D = 5000 + 0.2 L
+    for ratio, label in ((1.2, Label.INFEASIBLE), (1.4, Label.MARGINAL), (1.8, Label.FEASIBLE)):
+        state = _state(180.0, 0.0, 5000.0, ratio, wind=(10.0, 180.0))
+        result = bound.label(state)
+        assert result.shortest == pytest.approx(5000.0 + 0.2 * state.downrange)
+        assert result.label is label, ratio
+    tail = bound.label(_state(180.0, 0.0, 5000.0, 1.0, wind=(10.0, 0.0)))
+    assert tail.shortest == pytest.approx(4000.0) and tail.label is Label.FEASIBLE  # 5000 >= 1.15 D = 4600
 
 
 @dataclass(frozen=True)

@@ -147,7 +147,8 @@ def _state(distance: float, ratio: float, reserve: float = 20.0, heading_deg: fl
     """A state on the extended centreline (bearing 180 deg), bank limit 30 deg, roll-rate limit 20 deg/s."""
     values = {"distance": distance, "bearing": math.pi, "heading": math.radians(heading_deg), "airspeed": airspeed,
               "max_bank": math.radians(30.0), "max_roll_rate": math.radians(20.0),
-              "initial_bank_fraction": bank_fraction, "downrange_ratio": ratio}
+              "initial_bank_fraction": bank_fraction, "downrange_ratio": ratio, "wind_speed": 0.0,
+              "wind_direction": 0.0}
     assert set(values) == {d.name for d in DIMENSIONS}
     return EnvelopeState(0, values, Energy(default("glide_ratio"), reserve))
 
