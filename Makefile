@@ -75,13 +75,23 @@ soak: setup
 # JSBSim: every bundled scenario flown engine out on the c172p and the c182 (homotopy_guidance_sim
 # --model jsbsim:NAME, lock-step with the node), a wind and a sensor-noise flight; writes
 # docs/jsbsim.md (one table, the autopilot's gains and roll steps) and docs/jsbsim/*.png. ~3 min.
-.PHONY: jsbsim jsbsim-mc
+.PHONY: jsbsim jsbsim-mc jsbsim-gusts gusts-point-mass
 jsbsim: setup
 	$(ACTIVATE) && python -m homotopy_guidance.jsbsim_report --out docs/jsbsim.md
 
 # JSBSim Monte Carlo: 50 seeded engine-out glides over the envelope (docs/jsbsim_mc.md; ~15 min).
 jsbsim-mc: setup
 	$(ACTIVATE) && python -m homotopy_guidance.jsbsim_mc --flights 50 --seed 1 --out docs/jsbsim_mc.md
+
+# Gusts (the wind issue's bar): 20 of those glides in Dryden gusts of 3 m/s rms, flight K with gust seed K + 1,
+# both JSBSim models (docs/jsbsim_gusts.md + docs/jsbsim/gusts.png; ~8 min), or the point mass
+# (docs/gusts_point_mass.md + docs/jsbsim/gusts_point_mass.png; ~1 min).
+jsbsim-gusts: setup
+	$(ACTIVATE) && python -m homotopy_guidance.jsbsim_mc --flights 20 --seed 1 --gusts 3 --out docs/jsbsim_gusts.md
+
+gusts-point-mass: setup
+	$(ACTIVATE) && python -m homotopy_guidance.jsbsim_mc --flights 20 --seed 1 --gusts 3 --models point_mass \
+		--out docs/gusts_point_mass.md
 
 # Envelope: the certification sweep (homotopy_guidance_envelope, docs/envelope.md) on a Dask LocalCluster of
 # both cores: every sampled state planned by the node's planner, every OK plan verified, coverage and false OKs,

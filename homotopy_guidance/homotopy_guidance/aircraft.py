@@ -32,7 +32,13 @@ reaches the ground elevation.
 Wind: the environment's constant wind plus, if ``Environment.gusts.rms`` > 0, seeded Dryden
 turbulence (:class:`DrydenGusts`, MIL-F-8785C), the same model in every aircraft: each model
 advances it every step of its own at its airspeed, height above the ground and heading, and
-reports the wind it flies in (constant + gust) in its :class:`FlightState`.
+reports the wind it flies in (constant + gust) in its :class:`FlightState`. A change of the wind
+dW changes the airspeed of a real aircraft by -u_a . dW at first (its inertia keeps the ground
+velocity), which its speed hold trades for height; the point mass, which holds its airspeed exactly,
+makes that trade at once: after each step its height moves by -V_h du / g, du the change of the
+gust's component along the air heading (the turbulence's own change, not its turning with the
+aircraft), so that its energy height relative to the air mass changes only by the drag's work and
+the vertical wind, as a real glider's does.
 """
 
 from __future__ import annotations
@@ -132,12 +138,16 @@ class DrydenGusts:
             phi, chol = dryden_step(dt * airspeed / length)
             self._x[i] = phi @ self._x[i] + chol @ self._rng.standard_normal(2)
 
+    def along(self) -> float:
+        """The gust's component along the air heading now (m/s, + a tailwind): u."""
+        return self.rms * math.sqrt(2.0) * float(self._x[0][0]) if self.rms > 0.0 else 0.0
+
     def gust(self, height: float, heading: float) -> tuple[float, float, float]:
         """The gust now (east, north, up; m/s, blowing toward) at ``height`` m on the air ``heading`` (rad)."""
         if self.rms <= 0.0:
             return 0.0, 0.0, 0.0
         ratio = dryden_scales(height)[2]
-        u = self.rms * math.sqrt(2.0) * float(self._x[0][0])
+        u = self.along()
         v = self.rms * float(LATERAL @ self._x[1])
         w = self.rms * ratio * float(LATERAL @ self._x[2])
         c, s = math.cos(heading), math.sin(heading)
@@ -283,7 +293,9 @@ class PointMass:
         k4 = point_mass_derivatives(v + dt * k3, bank_command, bank_rate, m, w)
         x, y, z, psi, phi = v + dt / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
         self._psi = float(psi)
+        along = self._gusts.along()
         self._gusts.advance(dt, m.airspeed, z - self._ground)
+        z -= self._horizontal * (self._gusts.along() - along) / G  # the speed hold's trade (module docstring)
         wind = self._wind(z - self._ground, self._psi)
         track = float(ground_track(self._psi, self._horizontal, Wind(wind[0], wind[1])))
         self._state = self._with_ground(FlightState(s.t + dt, x, y, z, track, m.airspeed, phi,

@@ -6,7 +6,8 @@ in blue, every superseded plan as a thin grey line under it; the legends sit out
 that they never cover the runway. Times are flight time from the start, one clock for every axis.
 In a wind, an arrow in the track's top left corner points where the air mass goes (blowing toward;
 its length fixed, the speed written under it). The plans are the ground paths (what the aircraft is
-to fly over the ground).
+to fly over the ground); the air path of the plan in force (where the air mass carries it: the path
+flown relative to the air, starting where the aircraft was) is the dashed blue line.
 """
 
 from __future__ import annotations
@@ -27,6 +28,7 @@ BankLine = tuple[str, np.ndarray, np.ndarray, dict[str, Any]]
 """(label, time [s], bank [rad], matplotlib line options) of one bank-angle series."""
 SUPERSEDED = {"color": "0.55", "alpha": 0.35, "linewidth": 0.6}
 IN_FORCE = {"color": "tab:blue", "alpha": 0.95, "linewidth": 1.8}
+AIR_PATH = {"color": "tab:blue", "alpha": 0.8, "linewidth": 1.0, "linestyle": "--"}
 FLOWN = {"color": "black", "linewidth": 1.8}
 END_MARKER = {"marker": "X", "color": "red", "markersize": 9, "linestyle": "none"}
 
@@ -79,7 +81,10 @@ def plot_plans(ax: Any, plans: list[Plan], states: list[StateSample]) -> None:  
     for i, p in enumerate(shown[:-1]):
         ax.plot(p.x, p.y, **SUPERSEDED, label="superseded plans" if i == 0 else None)
     if shown:
-        ax.plot(shown[-1].x, shown[-1].y, **IN_FORCE, label="plan in force at the end")
+        last = shown[-1]
+        ax.plot(last.x, last.y, **IN_FORCE, label="plan in force at the end")
+        if any(last.wind) and len(last.air_x):
+            ax.plot(last.air_x, last.air_y, **AIR_PATH, label="its air path (in the air mass)")
     if states:
         ax.plot([s.x for s in states], [s.y for s in states], **FLOWN, label="flown track")
         ax.plot(states[0].x, states[0].y, "o", color="black", markersize=5, label="start")

@@ -30,8 +30,16 @@ distance* D = integral (1 + f tan**2 phi) ds against the energy height lost: -dD
 - The glide ratio to plan with is the blend E_param + w (E_hat - E_param), w =
   ``estimate_weight`` in [0, 1], once a window has counted (before: E_param).
 
-Vertical air motion (sink, lift) is indistinguishable from a glide change here: sinking air is
-adopted quickly as a worse glide, rising air slowly as a better one (on the safe side both ways).
+**Air-mass energy.** The air mass does work on the aircraft that is not the drag's: rising air
+lifts it by w dt, and a wind change dW changes its airspeed by -u_a . dW at first (its inertia keeps
+the ground velocity), which the speed hold trades for height. With the wind the node is given
+(topic ``wind``: east, north and up, each sample's), the energy height is taken relative to the air
+mass, h_e - L, with L the cumulative sum of ``w dt - v_a . dW / g`` (v_a the air velocity, from the
+ground track and the wind triangle): only the drag's work is left, so turbulence the wind input
+sees is not read as a glide change (:func:`air_mass_lift`). What the wind input does not see (a
+wind estimate without its vertical part, or lagged) is indistinguishable from a glide change:
+sinking air is adopted quickly as a worse glide, rising air slowly as a better one (on the safe
+side both ways).
 """
 
 from __future__ import annotations
@@ -114,7 +122,8 @@ def descent_gradient(distance: np.ndarray, energy: np.ndarray) -> tuple[float, f
 
 @dataclass(frozen=True)
 class GlideSample:
-    """One state sample: time (s), ENU position and height (m), true airspeed (m/s), bank (rad)."""
+    """One state sample: time (s), ENU position and height (m), true airspeed (m/s), bank (rad), ground
+    track (rad, ENU) and the wind then (m/s: east, north, up; blowing toward)."""
 
     t: float
     x: float
@@ -122,6 +131,26 @@ class GlideSample:
     height: float
     airspeed: float
     bank: float
+    track: float = 0.0
+    wind: tuple[float, float, float] = (0.0, 0.0, 0.0)
+
+    def air_velocity(self) -> tuple[float, float]:
+        """The horizontal air velocity (m/s, east and north): the airspeed along the heading that makes good
+        the track in the wind (the track's if no heading does)."""
+        east, north, _ = self.wind
+        ratio = (-east * math.sin(self.track) + north * math.cos(self.track)) / self.airspeed
+        heading = self.track - math.asin(ratio) if abs(ratio) < 1.0 else self.track
+        return self.airspeed * math.cos(heading), self.airspeed * math.sin(heading)
+
+
+def air_mass_lift(a: GlideSample, b: GlideSample) -> float:
+    """Energy height (m) the air mass gave the aircraft from sample a to b, not the drag's work: the vertical
+    wind's ``w dt`` (w the mean of the two) less ``v_a . dW / g`` of the wind's change dW (v_a the mean
+    air velocity; module docstring)."""
+    (ae, an), (be, bn) = a.air_velocity(), b.air_velocity()
+    d_east, d_north = b.wind[0] - a.wind[0], b.wind[1] - a.wind[1]
+    gust = 0.5 * ((ae + be) * d_east + (an + bn) * d_north) / G
+    return 0.5 * (a.wind[2] + b.wind[2]) * (b.t - a.t) - gust
 
 
 def continues(a: GlideSample, b: GlideSample, max_gap: float) -> bool:
@@ -163,8 +192,10 @@ class GlideEstimator:
         """Air-mass distance flown (m), cumulative."""
         self._equivalent = 0.0
         """D: equivalent wings-level distance (m), cumulative."""
+        self._lift = 0.0
+        """L: energy height the air mass gave (m), cumulative (:func:`air_mass_lift`)."""
         self._window: deque[tuple[float, float, float, float]] = deque()
-        """(t, air distance, D, h_e) of each sample in the window."""
+        """(t, air distance, D, h_e - L) of each sample in the window."""
 
     @property
     def estimate(self) -> float:
@@ -189,16 +220,18 @@ class GlideEstimator:
         """The glide model to plan with: :attr:`glide_ratio` and the parameters' induced share."""
         return GlideModel(self.glide_ratio, self.params.model.induced_share)
 
-    def update(self, t: float, x: float, y: float, height: float, airspeed: float, bank: float) -> None:
-        """Add a sample: time (s), ENU position and height (m), true airspeed (m/s), bank (rad). Samples
-        with a non-finite value, an airspeed not in (0, MAX_SPEED] or a time less than MIN_SPACING after
-        the last are left out; one that cannot follow the last in flight (:func:`continues`) starts a new
-        window."""
-        if not all(math.isfinite(v) for v in (t, x, y, height, airspeed, bank)) or not 0.0 < airspeed <= MAX_SPEED:
+    def update(self, t: float, x: float, y: float, height: float, airspeed: float, bank: float, track: float = 0.0,
+               wind: tuple[float, float, float] = (0.0, 0.0, 0.0)) -> None:
+        """Add a sample: time (s), ENU position and height (m), true airspeed (m/s), bank (rad), ground track
+        (rad) and the wind then (m/s, east, north, up). Samples with a non-finite value, an airspeed not in
+        (0, MAX_SPEED] or a time less than MIN_SPACING after the last are left out; one that cannot follow
+        the last in flight (:func:`continues`) starts a new window."""
+        values = (t, x, y, height, airspeed, bank, track, *wind)
+        if not all(math.isfinite(v) for v in values) or not 0.0 < airspeed <= MAX_SPEED:
             return
         if self._last is not None and t - self._last.t < MIN_SPACING:
             return  # not after the last (or too soon: the window stays small at any input rate)
-        sample = GlideSample(t, x, y, height, airspeed, bank)
+        sample = GlideSample(t, x, y, height, airspeed, bank, track, tuple(wind))
         last, self._last = self._last, sample
         if last is None or not continues(last, sample, self.params.max_gap):
             self._window.clear()
@@ -208,7 +241,8 @@ class GlideEstimator:
             step = air_distance(last, sample, self.gradient * factor)
             self._air += step
             self._equivalent += step * factor
-        self._window.append((t, self._air, self._equivalent, energy_height(height, airspeed)))
+            self._lift += air_mass_lift(last, sample)
+        self._window.append((t, self._air, self._equivalent, energy_height(height, airspeed) - self._lift))
         while t - self._window[0][0] > self.params.window:
             self._window.popleft()
         if last is not None and self._counts():

@@ -27,12 +27,16 @@ calls :meth:`Guidance.accept` and :meth:`Guidance.command`. No ROS import.
 - *Glide*: plans use the online estimate of E0 from the flown descent
   (:class:`~homotopy_guidance.glide_estimate.GlideEstimator`; ``glide.*``) in glide mode.
 - *Wind*: plans are made in the air mass (:mod:`~homotopy_guidance.air_path`) of the wind in use
-  (:meth:`Guidance.wind_now`): the ``wind`` topic's latest estimate, held ``wind.hold`` s once older
-  than ``wind.timeout``, then the ``wind.east`` / ``wind.north`` parameters (``wind.source``
-  ``parameter``: those only). A change of it by more than ``wind.replan_change`` since the latest
-  planning attempt, when a state comes, makes a replan due (not once captured): a state, not the wind
-  message, so that the wind and the states may come in any order. A bad
-  wind (non-finite, beyond 100 m/s) is counted and changes nothing.
+  (:meth:`Guidance.wind_now`): the ``wind`` topic's mean (:class:`~homotopy_guidance.wind.WindFilter`,
+  ``wind.time_constant``), held ``wind.hold`` s once the latest estimate is older than
+  ``wind.timeout``, then the ``wind.east`` / ``wind.north`` parameters (``wind.source``
+  ``parameter``: those only). The topic's scatter about its mean is the gusts' rms sigma_g: a plan
+  keeps ``glide.gust_reserve`` x V sigma_g / g of height on top of ``glide.reserve``; the glide
+  estimate takes the topic's latest sample (gusts and vertical part) to take out the air mass's work.
+  A change of the wind in use by more than ``wind.replan_change`` since the latest planning attempt,
+  when a state comes, makes a replan due (not once captured): a state, not the wind message, so that
+  the wind and the states may come in any order. A bad wind (non-finite, beyond 100 m/s) is counted
+  and changes nothing.
 """
 
 from __future__ import annotations
@@ -42,13 +46,15 @@ import threading
 from collections.abc import Callable
 from dataclasses import replace
 
+from homotopy_core import STANDARD_GRAVITY
+
 from .air_path import MAX_WIND
 from .config import GuidanceConfig, Settings, same_geometry
 from .energy import GlideModel
 from .following import FollowingParams, PathFollower
 from .glide_estimate import GlideEstimateParams, GlideEstimator
 from .planner import Command, Plan, Planner, StateSample, Status, progress, speed, state_reason
-from .wind import Wind, WindSample, ground_speed
+from .wind import Wind, WindFilter, WindSample, air_velocity, ground_speed
 
 CLOCK_RACE = 0.05
 """Seconds by which a state may seem received after the time a command or diagnostics is computed for,
@@ -97,6 +103,8 @@ class Guidance:
         """Time of the last committed command (the rate limit's dt)."""
         self._wind: WindSample | None = None
         self._wind_received_at = -math.inf
+        self._wind_filter = WindFilter(planner.cfg.wind_time_constant)
+        """The topic's mean wind (planned in) and gust rms (reserved for)."""
         self._planned_wind = Wind()
         """The wind the latest planning attempt was made in."""
         self._wind_changed = False
@@ -118,7 +126,9 @@ class Guidance:
             self.latest, self.received_at = s, now
             self.latest_rejected = False
             self._wind_changed = self._wind_change(now) > self.planner.cfg.wind_replan_change
-            self.estimator.update(s.stamp, s.x, s.y, s.z, s.airspeed, s.bank)
+            air = self._air_motion(now)
+            speed = float(air_velocity(s.airspeed, s.heading, Wind(air[0], air[1]))[0]) if s.over_ground else s.airspeed
+            self.estimator.update(s.stamp, s.x, s.y, s.z, speed, s.bank, s.heading, air)
             return ""
 
     def accept_wind(self, w: WindSample, now: float) -> str:
@@ -130,6 +140,7 @@ class Guidance:
                 self.last_wind_rejection = reason
                 return reason
             self._wind, self._wind_received_at = w, now
+            self._wind_filter.update(w.stamp, w.east, w.north, w.sigma)
             return ""
 
     def wind_now(self, now: float) -> tuple[Wind, str, bool]:
@@ -147,11 +158,24 @@ class Guidance:
             return param, "parameter (no wind received)", False
         age = now - self._wind_received_at
         age = 0.0 if -CLOCK_RACE <= age < 0.0 else age
+        mean = self._wind_filter.mean or Wind(w.east, w.north)
         if 0.0 <= age <= cfg.wind_timeout:
-            return Wind(w.east, w.north), "topic", False
+            return mean, "topic", False
         if 0.0 <= age <= cfg.wind_timeout + cfg.wind_hold:
-            return Wind(w.east, w.north), f"topic, held: {age:.1f} s old (wind.timeout {cfg.wind_timeout:g} s)", True
+            return mean, f"topic, held: {age:.1f} s old (wind.timeout {cfg.wind_timeout:g} s)", True
         return param, f"parameter: the topic's wind is {age:.1f} s old", True
+
+    def _gust_rms(self, now: float) -> float:
+        """The gusts' rms in the topic's wind while it is planned with (m/s; 0 otherwise)."""
+        return self._wind_filter.rms if self._wind_at(now)[1].startswith("topic") else 0.0
+
+    def _air_motion(self, now: float) -> tuple[float, float, float]:
+        """The air mass's velocity for the glide estimate (m/s, east, north, up): the topic's latest sample, gusts
+        and vertical part included, while the topic's wind is in use; else the wind in use."""
+        wind, source, _ = self._wind_at(now)
+        if self._wind is not None and source.startswith("topic"):
+            return self._wind.east, self._wind.north, self._wind.up
+        return wind.east, wind.north, 0.0
 
     def _wind_change(self, now: float) -> float:
         """|wind in use - the latest attempt's| (m/s)."""
@@ -194,6 +218,7 @@ class Guidance:
             self.input_timeout = input_timeout
             self.follower.params = following_params(planner.cfg)
             self.estimator.params = estimate_params(planner.cfg)
+            self._wind_filter.time_constant = planner.cfg.wind_time_constant
 
     def due(self, now: float) -> StateSample | None:
         """The sample to plan from now, or None (fresh input and a reason to replan needed)."""
@@ -233,9 +258,10 @@ class Guidance:
         with self._lock:
             previous, planner, geometry = self.plan_in_force, self.planner, self._geometry
             self._planned_sample, self._planned_at = s, now
-            ratio, wind = self.estimator.glide_ratio, self._wind_at(now)[0]
+            ratio, wind, reserve = self.estimator.glide_ratio, self._wind_at(now)[0], self._reserve(s, now)
             self._planned_wind, self._wind_changed = wind, False
-        p = planner.with_glide_ratio(ratio).in_wind(wind).plan(s, previous)
+        p = planner.adjusted(glide_ratio=ratio, wind_east=wind.east, wind_north=wind.north, reserve=reserve).plan(
+            s, previous)
         with self._lock:
             if geometry != self._geometry:
                 return p  # made for the runway or downrange before a change
@@ -243,6 +269,11 @@ class Guidance:
             if p.flyable:
                 self.plan_in_force = p
         return p
+
+    def _reserve(self, s: StateSample, now: float) -> float:
+        """glide.reserve plus the gusts': k V sigma_g / g (k = glide.gust_reserve), m of height."""
+        cfg = self.planner.cfg
+        return cfg.reserve + cfg.gust_reserve * speed(s, cfg) * self._gust_rms(now) / STANDARD_GRAVITY
 
     def command(self, now: float, commit: bool = True) -> Command:
         """Bank command now: the path following of the plan in force, or wings level when input is stale
@@ -305,6 +336,7 @@ class Guidance:
                 self._captured(self.latest, self.plan_in_force)
             values = {**self.estimator.diagnostics(), "captured": str(captured).lower(),
                       "wind east [m/s]": f"{wind.east:.2f}", "wind north [m/s]": f"{wind.north:.2f}",
+                      "wind gust rms [m/s]": f"{self._gust_rms(now):.2f}",
                       "wind source": source, "wind rejections": str(self.wind_rejections),
                       "last wind rejection": self.last_wind_rejection}
             return values, (f"wind: {source}" if warn else "")

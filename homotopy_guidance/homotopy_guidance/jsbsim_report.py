@@ -34,6 +34,8 @@ from homotopy_guidance.sim import ARRIVAL_BAR, FIRST_TURN_BANK, HEADING_BAR_DEG,
 
 REPO = Path(__file__).resolve().parents[2]
 MODELS = ("c172p", "c182")
+POINT_MASS = "point_mass"
+"""A :class:`Run`'s model that is the sim's point mass, not a JSBSim aircraft."""
 STEP_DEG = 20.0
 
 
@@ -66,11 +68,13 @@ AGAIN = Run("downwind_right", "c172p")
 
 
 def fly(run: Run, folder: Path, figure: bool = True) -> dict[str, Any]:
-    """The sim's JSON result of one flight (its figure into ``folder``)."""
+    """The sim's JSON result of one flight (its figure into ``folder``): in JSBSim, or on the point mass
+    (:data:`POINT_MASS`)."""
     exe = shutil.which(PROG)
     if exe is None:
         raise SystemExit(f"{PROG} is not on PATH (make setup; source ros2_ws/activate)")
-    argv = [exe, "--scenario", run.scenario, "--model", f"jsbsim:{run.model}", *run.options, "--json", "--quiet"]
+    model = run.model if run.model == POINT_MASS else f"jsbsim:{run.model}"
+    argv = [exe, "--scenario", run.scenario, "--model", model, *run.options, "--json", "--quiet"]
     if figure:
         argv += ["--report", str(run.figure(folder))]
     proc = subprocess.run(argv, capture_output=True, text=True, timeout=600, check=False)

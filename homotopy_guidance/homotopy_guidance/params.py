@@ -140,6 +140,8 @@ PARAMS: tuple[Param, ...] = (
           0.0, 1.0, field="induced_share"),
     Param("glide.reserve", 10.0, "m", "height kept for model error and path following, not spent on path length",
           0.0, 1000.0, field="reserve"),
+    Param("glide.gust_reserve", 4.0, "-", "k: plans keep k V sigma_g / g more reserve, sigma_g the gusts' rms in "
+          "the wind topic (the kinetic energy height of a k-sigma gust; 0: none)", 0.0, 10.0, field="gust_reserve"),
     Param("glide.estimate_weight", 1.0, "-", "w: plans use glide_ratio + w (estimate - glide_ratio), the estimate "
           "of E0 from the flown descent (0: the parameter only)", 0.0, 1.0, field="estimate_weight"),
     Param("glide.worse_time_constant", 5.0, "s", "time constant with which the estimate adopts a worse glide",
@@ -168,6 +170,9 @@ PARAMS: tuple[Param, ...] = (
           "parameters", 0.01, 3600.0, field="wind_timeout"),
     Param("wind.hold", 10.0, "s", "how long an old wind estimate is still planned with", 0.0, 3600.0,
           field="wind_hold"),
+    Param("wind.time_constant", 20.0, "s", "plans use the wind topic's mean over this time constant (gusts "
+          "are not planned for; its scatter is their rms); 0: the latest estimate", 0.0, 3600.0,
+          field="wind_time_constant"),
     Param("wind.replan_change", 2.0, "m/s", "a change of the wind by more than this since the plan in force "
           "was made triggers a replan", 0.01, 100.0, field="wind_replan_change"),
     Param("final.length", 500.0, "m", "stabilised final: the plan ends this far before the threshold on the "

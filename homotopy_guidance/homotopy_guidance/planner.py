@@ -327,15 +327,16 @@ class Planner:
         gc.collect()
         gc.freeze()
 
-    def with_glide_ratio(self, ratio: float) -> Planner:
-        """This planner with E0 = ``ratio`` (the online estimate's; every other setting and the warm-up kept)."""
-        return self if ratio == self.cfg.glide_ratio else Planner(replace(self.cfg, glide_ratio=ratio))
+    def adjusted(self, **changes: float) -> Planner:
+        """This planner with the configuration's fields ``changes`` (the online glide estimate's ratio, the wind
+        in use, the reserve with the gusts'; every other setting kept): itself if none differs."""
+        if all(getattr(self.cfg, name) == value for name, value in changes.items()):
+            return self
+        return Planner(replace(self.cfg, **changes))
 
     def in_wind(self, wind: Wind) -> Planner:
-        """This planner planning in ``wind`` (the node's wind input; every other setting kept)."""
-        if wind == self.wind:
-            return self
-        return Planner(replace(self.cfg, wind_east=float(wind.east), wind_north=float(wind.north)))
+        """This planner planning in ``wind`` (every other setting kept)."""
+        return self.adjusted(wind_east=float(wind.east), wind_north=float(wind.north))
 
     def solve_bound(self, turn: str = "", warm: bool = True) -> int:
         """Most linear solves of one :meth:`plan`, known before solving."""

@@ -331,7 +331,8 @@ def fly(lock: LockStep, sc: Scenario, aircraft: Aircraft, speed: float,
         if measured is not None:  # the wind before the clock step: the tick's state and plans use it
             sample, wind = measured
             flight.winds.append((t_ns, wind))
-            lock.wind(conversions.wind_message(wind, sample.frame_id), wind)
+            message = conversions.wind_message(wind, sample.frame_id)
+            lock.wind(message, conversions.wind_of_message(message))  # the mirror takes what the node gets
         command = _command(lock, flight, t_ns)
         flight.truth.append(s)
         if measured is not None:

@@ -124,3 +124,44 @@ class WindSample:
     north: float
     up: float
     sigma: float = 0.0
+
+
+class WindFilter:
+    """The mean wind and the gusts' rms from a stream of wind samples: a first-order filter of time constant
+    ``time_constant`` (s) on the wind, and the same weights on its scatter about that mean (the
+    exponentially weighted variance, ``var <- (1 - a) (var + a |W - mean|**2)``, a = 1 - exp(-dt / tau)).
+
+    The planner assumes a constant wind: it plans in the mean, and the scatter, less the estimate's own
+    noise (each sample's reported 1-sigma, weighted alike), is the gusts' rms, each horizontal
+    component's (``sqrt(var / 2 - sigma**2)``, at least 0). The first sample sets the mean (no lag at
+    the start); ``time_constant`` 0 keeps the latest sample (rms 0). A sample not after the last is left out.
+    """
+
+    def __init__(self, time_constant: float) -> None:
+        self.time_constant = time_constant
+        self.mean: Wind | None = None
+        """The mean wind (None before a sample)."""
+        self.variance = 0.0
+        """m**2/s**2: E|W - mean|**2 (both horizontal components)."""
+        self.noise = 0.0
+        """m**2/s**2: the samples' reported noise variance, per component, weighted as the variance."""
+        self._stamp = -math.inf
+
+    @property
+    def rms(self) -> float:
+        """The gusts' rms, per horizontal component (m/s)."""
+        return math.sqrt(max(0.5 * self.variance - self.noise, 0.0))
+
+    def update(self, stamp: float, east: float, north: float, sigma: float = 0.0) -> None:
+        """Add the wind sample of time ``stamp`` (s): east, north (m/s) and its reported 1-sigma noise (m/s)."""
+        if stamp <= self._stamp:
+            return
+        dt, self._stamp = stamp - self._stamp, stamp
+        if self.mean is None or self.time_constant <= 0.0:
+            self.mean, self.variance, self.noise = Wind(east, north), 0.0, sigma * sigma
+            return
+        a = 1.0 - math.exp(-dt / self.time_constant)
+        self.noise += a * (sigma * sigma - self.noise)
+        d_east, d_north = east - self.mean.east, north - self.mean.north
+        self.mean = Wind(self.mean.east + a * d_east, self.mean.north + a * d_north)
+        self.variance = (1.0 - a) * (self.variance + a * (d_east * d_east + d_north * d_north))

@@ -112,7 +112,7 @@ def test_a_bad_wind_is_counted_with_its_reason_and_changes_nothing(bad):
 
 
 def test_a_wind_change_beyond_replan_change_triggers_a_replan_in_it():
-    g = guidance(wind_replan_change=2.0)
+    g = guidance(wind_replan_change=2.0, wind_time_constant=0.0)  # the latest estimate, not its mean
     g.accept(STATE, 0.0)
     first = g.plan(g.due(0.0), 0.0)
     assert first.ok and first.wind == (1.0, 2.0)
@@ -124,3 +124,12 @@ def test_a_wind_change_beyond_replan_change_triggers_a_replan_in_it():
     g.accept(dataclasses.replace(STATE, stamp=0.35), 0.35)
     s = g.due(0.35)
     assert s is not None and g.plan(s, 0.35).wind == (4.0, 2.0)
+
+
+def test_plans_use_the_topics_mean_wind_which_follows_a_step_with_its_time_constant():
+    g = guidance(wind_time_constant=20.0)
+    g.accept_wind(WindSample(0.0, 2.0, 3.0, 0.0), 0.0)
+    assert g.wind_now(0.0)[0] == Wind(2.0, 3.0)  # the first estimate at once
+    for k in range(1, 201):  # then 6 m/s more east for 20 s, at 10 Hz
+        g.accept_wind(WindSample(0.1 * k, 8.0, 3.0, 0.0), 0.1 * k)
+    assert g.wind_now(20.0)[0].east == pytest.approx(2.0 + 6.0 * (1.0 - math.exp(-1.0)), rel=1e-9)

@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 import homotopy_core as hc
+from homotopy_core import STANDARD_GRAVITY as G
 from homotopy_guidance import following_sim
 from homotopy_guidance.config import GuidanceConfig
 from homotopy_guidance.energy import GlideModel
@@ -17,6 +18,7 @@ from homotopy_guidance.following import LOW_HEIGHT_BANK, FollowingParams, PathFo
 from homotopy_guidance.glide_estimate import MIN_SPACING, GlideEstimateParams, GlideEstimator
 from homotopy_guidance.guidance import Guidance
 from homotopy_guidance.planner import Planner, StateSample, Status, prefer_branch
+from homotopy_guidance.wind import WindSample
 
 PARAMS = FollowingParams()
 V = 40.0
@@ -105,6 +107,28 @@ def test_a_jump_of_the_state_starts_a_new_window_instead_of_reading_as_a_glide()
     assert glide(GlideEstimator(estimator.params), 2.0, 40.0) == pytest.approx(10.0 * 0.5, rel=0.01)  # ESTIMATE_RANGE
 
 
+def test_the_air_mass_lift_and_a_gusts_speed_change_are_not_read_as_a_glide_change():
+    """A glide at E0 10 in rising and sinking air (w up to 2.5 m/s) and through gusts that the speed hold trades
+    for height (-V du / g): given the wind, the estimate stays at 10; not given it, sinking air reads as a
+    worse glide."""
+    params, speed, sink = GlideEstimateParams(GlideModel(10.0, 0.5)), 40.0, 40.0 * math.sin(math.atan(0.1))
+    given, blind = GlideEstimator(params), GlideEstimator(params)
+    lift, w_last = 0.0, 0.0
+    for k in range(600):
+        t = 0.1 * k
+        w = 2.5 * math.sin(2.0 * math.pi * t / 23.0)  # m/s up
+        u = 3.0 * math.sin(2.0 * math.pi * t / 7.0)  # m/s gust along the track (a tailwind when > 0)
+        if k:
+            lift += 0.5 * (w + w_last) * 0.1
+        x = speed * t + 3.0 * 7.0 / (2.0 * math.pi) * (1.0 - math.cos(2.0 * math.pi * t / 7.0))
+        z_now = 1500.0 - sink * t + lift - speed * u / G
+        given.update(t, x, 0.0, z_now, speed, 0.0, 0.0, (u, 0.0, w))
+        blind.update(t, x, 0.0, z_now, speed, 0.0)
+        w_last = w
+    assert given.ready and given.estimate == pytest.approx(10.0, rel=0.01)
+    assert blind.estimate < 9.0  # the sink's phases adopted quickly, the lift's slowly
+
+
 def test_before_a_window_counts_plans_use_the_parameter():
     estimator = GlideEstimator(GlideEstimateParams(GlideModel(10.0, 0.5), estimate_weight=0.5))
     assert not estimator.ready and estimator.glide_ratio == 10.0 and math.isnan(estimator.uncertainty)
@@ -186,6 +210,27 @@ def test_the_guidance_plans_with_the_estimated_glide_ratio():
     at_estimate = Planner(dataclasses.replace(cfg, glide_ratio=g.estimator.glide_ratio)).plan(g.latest)
     assert plan.status is Status.OK and plan.downrange == at_estimate.downrange
     assert plan.downrange < 0.85 * Planner(cfg).plan(g.latest).downrange
+
+
+def test_in_gusts_the_guidance_plans_in_the_mean_wind_and_keeps_a_gust_reserve():
+    cfg = dataclasses.replace(CFG, downrange_mode="glide", glide_ratio=10.0)
+    g, rng, speed = guidance(cfg), np.random.default_rng(3), 55.0
+    for k in range(600):  # 60 s of a 4 m/s east wind with 3 m/s rms gusts, samples at 10 Hz
+        t = 0.1 * k
+        east, north = 4.0 + 3.0 * rng.standard_normal(), 3.0 * rng.standard_normal()
+        g.accept_wind(WindSample(t, east, north, 0.0), t)
+        g.accept(StateSample(t, "map", -12000.0 + speed * t, -1000.0, 1400.0 - speed * t / 10.0, 0.0, speed), t)
+    wind, source, _ = g.wind_now(60.0)
+    assert source == "topic" and abs(wind.east - 4.0) < 1.0 and abs(wind.north) < 1.0  # the mean, not a gust
+    values, _ = g.diagnostic_values(60.0)
+    rms = float(values["wind gust rms [m/s]"])
+    assert rms == pytest.approx(3.0, rel=0.15)
+    plan = g.plan(g.latest, 60.0)
+    extra = cfg.gust_reserve * speed * rms / G
+    assert plan.status is Status.OK and plan.height_margin == pytest.approx(cfg.reserve + extra, abs=0.5)
+    calm = guidance(cfg)
+    calm.accept(g.latest, 60.0)
+    assert calm.plan(calm.latest, 60.0).height_margin == pytest.approx(cfg.reserve, abs=0.5)
 
 
 def test_a_faulty_speed_gives_a_finite_command_within_the_limits():

@@ -426,3 +426,19 @@ def test_an_initial_state_without_a_scenario_glides_so_the_altitude_counts():
     assert custom.settings.guidance.downrange_mode == "glide" and custom.initial.altitude == 900.0
     assert custom.settings == load_scenario(sim.CUSTOM_SCENARIO).settings
     assert sim.scenario_of(sim.parse_args([])).name == sim.DEFAULT_SCENARIO == "downwind_right"
+
+
+def test_the_monte_carlo_tool_flies_seeded_glides_in_gusts_and_writes_its_document(tmp_path):
+    """One gusty point-mass flight of ``jsbsim_mc`` (the real sim, the node in its own process): the document
+    names the command, the gusts, the flight's outcome, and links its figure."""
+    from homotopy_guidance import jsbsim_mc
+
+    out = tmp_path / "gusts_point_mass.md"
+    assert jsbsim_mc.main(["--flights", "1", "--jobs", "1", "--models", "point_mass", "--gusts", "3", "--out",
+                           str(out), "--json", str(tmp_path / "rows.json")]) == 0
+    text = out.read_text()
+    assert text.startswith("# Point-mass Monte Carlo: engine-out glides over the envelope, in gusts of 3 m/s rms")
+    assert "--models point_mass --gusts 3" in text and "--gusts 3 --seed 1" in text
+    (row,) = json.loads((tmp_path / "rows.json").read_text())
+    assert row["model"] == "point_mass" and row["outcome"] in ("crossing", "touchdown", "stall", "time_limit")
+    assert "(jsbsim/gusts_point_mass.png)" in text and (tmp_path / "jsbsim" / "gusts_point_mass.png").stat().st_size

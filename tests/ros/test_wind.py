@@ -1,5 +1,6 @@
 """homotopy_guidance.wind: the wind triangle both ways, and the point mass turning in a wind. No ROS needed."""
 
+import itertools
 import math
 
 import numpy as np
@@ -9,6 +10,7 @@ import homotopy_core as hc
 from homotopy_guidance.aircraft import Environment, InitialState, PointMass, PointMassParameters
 from homotopy_guidance.wind import (
     Wind,
+    WindFilter,
     air_curvature,
     air_heading,
     air_velocity,
@@ -77,3 +79,44 @@ def test_no_heading_makes_good_a_track_the_wind_does_not_allow():
         air_heading(0.0, 20.0, Wind(0.0, 25.0))
     with pytest.raises(ValueError, match="no heading makes good"):
         air_heading(0.0, 20.0, Wind(-21.0, 0.0))  # blown backwards
+
+
+def test_the_wind_filter_gives_the_mean_wind_and_the_gusts_rms():
+    rng = np.random.default_rng(1)
+    f = WindFilter(20.0)
+    f.update(0.0, 5.0, -2.0)
+    assert f.mean == Wind(5.0, -2.0) and f.rms == 0.0  # the first sample: no lag at the start
+    for k in range(1, 4000):  # 400 s at 10 Hz of 3 m/s rms white gusts on (5, -2)
+        f.update(0.1 * k, 5.0 + 3.0 * rng.standard_normal(), -2.0 + 3.0 * rng.standard_normal())
+    assert abs(f.mean.east - 5.0) < 0.5 and abs(f.mean.north + 2.0) < 0.5
+    assert f.rms == pytest.approx(3.0, rel=0.1)
+    f.update(0.1, 50.0, 50.0)  # not after the last: left out
+    assert abs(f.mean.east - 5.0) < 0.5
+    noisy = WindFilter(20.0)  # the estimate's own noise, as its covariance reports it, is not gusts
+    for k in range(4000):
+        noisy.update(0.1 * k, 5.0 + 0.8 * rng.standard_normal(), -2.0 + 0.8 * rng.standard_normal(), 0.8)
+    assert noisy.rms < 0.3
+    latest = WindFilter(0.0)
+    for k, (e, n) in enumerate(((1.0, 2.0), (3.0, -4.0))):
+        latest.update(float(k), e, n)
+    assert latest.mean == Wind(3.0, -4.0) and latest.rms == 0.0
+
+
+def test_the_point_mass_trades_a_gusts_speed_change_for_height():
+    """Wings level in gusts: its energy height, less the air mass's work the wind it reports gives (the glide
+    estimate's correction), falls at exactly the glide's rate."""
+    from homotopy_guidance.aircraft import Gusts
+    from homotopy_guidance.glide_estimate import GlideSample, air_mass_lift
+
+    aircraft = PointMass(PointMassParameters(airspeed=40.0, glide_ratio=10.0, induced_share=0.5))
+    s = aircraft.reset(InitialState(0.0, 0.0, 800.0, 0.0, 40.0), Environment(gusts=Gusts(3.0, 7)))
+    samples = []
+    for _ in range(600):
+        samples.append(GlideSample(s.t, s.x, s.y, s.z, s.airspeed, s.bank, s.heading,
+                                   (s.wind_east, s.wind_north, s.wind_up)))
+        s = aircraft.step(0.0, 0.0, 0.05)
+    lift = np.cumsum([0.0] + [air_mass_lift(a, b) for a, b in itertools.pairwise(samples)])
+    drop = samples[0].height - (np.array([p.height for p in samples]) - lift)
+    expected = 40.0 * np.array([p.t for p in samples]) * math.sin(math.atan(0.1))
+    assert np.ptp(np.array([p.height for p in samples]) - (800.0 - expected)) > 5.0  # the gusts move it
+    assert np.max(np.abs(drop - expected)) < 2.0
