@@ -22,7 +22,7 @@ from nav_msgs.msg import Odometry, Path
 from rosgraph_msgs.msg import Clock
 
 from .planner import Command, Plan, StateSample, Status
-from .wind import WindSample
+from .wind import Wind, WindSample
 
 NANOSECONDS = 1_000_000_000
 PATH_ARRAYS = ("arc_length", "x", "y", "heading", "curvature", "curvature_rate", "bank_angle", "height", "air_x",
@@ -267,3 +267,13 @@ def wind_of_message(msg: TwistWithCovarianceStamped) -> WindSample:
     linear = msg.twist.twist.linear
     return WindSample(to_seconds(msg.header.stamp), linear.x, linear.y, linear.z,
                       math.sqrt(msg.twist.covariance[0]))
+
+
+def wind_vector(w: Wind) -> Vector3:
+    """geometry_msgs/Vector3 of a wind (m/s, ENU, blowing toward; z 0): ``PlanApproach``'s request wind."""
+    return Vector3(x=float(w.east), y=float(w.north), z=0.0)
+
+
+def wind_of_vector(v: Vector3) -> Wind:
+    """The wind of a geometry_msgs/Vector3 (its horizontal part; inverse of wind_vector)."""
+    return Wind(v.x, v.y)

@@ -248,6 +248,11 @@ class GlideEstimator:
         if last is not None and self._counts():
             self._filter(t - last.t)
 
+    def restart(self) -> None:
+        """The next sample starts a new window (the estimate is kept): the wind's source changed, and its step
+        is not the air mass's work."""
+        self._last = None
+
     def _bank_factor(self, bank: float) -> float:
         """E0 / E(phi) = 1 + f tan**2 phi: the drag at bank phi (rad) relative to wings level."""
         m = self.params.model

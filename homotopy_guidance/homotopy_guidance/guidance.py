@@ -105,6 +105,8 @@ class Guidance:
         self._wind_received_at = -math.inf
         self._wind_filter = WindFilter(planner.cfg.wind_time_constant)
         """The topic's mean wind (planned in) and gust rms (reserved for)."""
+        self._estimated_in_topic = False
+        """Whether the glide estimate's latest sample had the topic's wind (else the parameters')."""
         self._planned_wind = Wind()
         """The wind the latest planning attempt was made in."""
         self._wind_changed = False
@@ -126,7 +128,10 @@ class Guidance:
             self.latest, self.received_at = s, now
             self.latest_rejected = False
             self._wind_changed = self._wind_change(now) > self.planner.cfg.wind_replan_change
-            air = self._air_motion(now)
+            air, topic = self._air_motion(now)
+            if topic != self._estimated_in_topic:  # the wind's source changed: its step is no gust
+                self.estimator.restart()
+                self._estimated_in_topic = topic
             speed = float(air_velocity(s.airspeed, s.heading, Wind(air[0], air[1]))[0]) if s.over_ground else s.airspeed
             self.estimator.update(s.stamp, s.x, s.y, s.z, speed, s.bank, s.heading, air)
             return ""
@@ -169,13 +174,14 @@ class Guidance:
         """The gusts' rms in the topic's wind while it is planned with (m/s; 0 otherwise)."""
         return self._wind_filter.rms if self._wind_at(now)[1].startswith("topic") else 0.0
 
-    def _air_motion(self, now: float) -> tuple[float, float, float]:
+    def _air_motion(self, now: float) -> tuple[tuple[float, float, float], bool]:
         """The air mass's velocity for the glide estimate (m/s, east, north, up): the topic's latest sample, gusts
-        and vertical part included, while the topic's wind is in use; else the wind in use."""
+        and vertical part included, while the topic's wind is in use; else the wind in use. And whether it is
+        the topic's."""
         wind, source, _ = self._wind_at(now)
         if self._wind is not None and source.startswith("topic"):
-            return self._wind.east, self._wind.north, self._wind.up
-        return wind.east, wind.north, 0.0
+            return (self._wind.east, self._wind.north, self._wind.up), True
+        return (wind.east, wind.north, 0.0), False
 
     def _wind_change(self, now: float) -> float:
         """|wind in use - the latest attempt's| (m/s)."""

@@ -47,10 +47,11 @@ from rclpy.timer import Timer
 
 from . import conversions
 from .config import Settings
-from .guidance import Guidance, build_guidance
+from .guidance import Guidance, build_guidance, wind_sample_reason
 from .params import BY_NAME, NODE_NAME, PARAMS, Param, help_text, unknown_problem
 from .planner import Plan, Planner, StateSample
 from .qos import qos_profile_latched, qos_profile_reliable, qos_profile_state
+from .wind import WindSample
 
 DIAGNOSTICS_PERIOD = 1.0  # s, besides one message per plan and per rejected sample
 REQUEST_TURNS = {PlanApproach.Request.TURN_AUTO: "", PlanApproach.Request.TURN_LEFT: "left",
@@ -365,13 +366,21 @@ class GuidanceNode(Node):
         elif turn is None or not (math.isfinite(request.downrange) and request.downrange >= 0.0):
             path.status = ApproachPath.STATUS_INVALID_INPUT
             path.message = f"invalid request: turn {request.turn}, downrange {request.downrange}"
+        elif request.use_wind and (reason := _request_wind_reason(request)):
+            path.status, path.message = ApproachPath.STATUS_INVALID_INPUT, f"invalid request: {reason}"
         else:
-            wind = g.wind_now(self._now())[0]  # the node's wind (the request has no wind field in revision 2)
+            wind = conversions.wind_of_vector(request.wind) if request.use_wind else g.wind_now(self._now())[0]
             plan = g.planner.in_wind(wind).plan(conversions.state_to_sample(request.state), previous=g.plan_in_force,
                                                 downrange=request.downrange, turn=turn)
             response.path = conversions.approach_path(plan, plan if len(plan.x) else None)
             response.path.header = request.state.header
         return response
+
+
+def _request_wind_reason(request: PlanApproach.Request) -> str:
+    """Why the request's wind cannot be planned in (non-finite, beyond 100 m/s), or ''."""
+    wind = conversions.wind_of_vector(request.wind)
+    return wind_sample_reason(WindSample(0.0, wind.east, wind.north, 0.0))
 
 
 USAGE = """usage: homotopy_guidance_node [-h] [--ros-args [-p NAME:=VALUE ...] [--params-file FILE] [-r ...]]

@@ -233,6 +233,20 @@ def test_in_gusts_the_guidance_plans_in_the_mean_wind_and_keeps_a_gust_reserve()
     assert calm.plan(calm.latest, 60.0).height_margin == pytest.approx(cfg.reserve, abs=0.5)
 
 
+def test_the_first_wind_estimate_is_no_gust_to_the_glide_estimate():
+    """The parameters' still air, then the topic's 10 m/s: the step starts a new window, not a 40 m energy jump."""
+    cfg = dataclasses.replace(CFG, downrange_mode="glide", glide_ratio=9.0)
+    g, speed = guidance(cfg), 40.0
+    for k in range(390):  # 39 s gliding east at 10 (better than the 9 of the parameter, adopted slowly)
+        t = 0.1 * k
+        if k >= 300:  # the topic's estimate from 30 s on
+            g.accept_wind(WindSample(t, 10.0, 0.0, 0.0), t)
+        x = -12000.0 + speed * t + (10.0 * (t - 30.0) if k >= 300 else 0.0)
+        g.accept(StateSample(t, "map", x, -1000.0, 1400.0 - speed * t / 10.0, 0.0, speed), t)
+    assert g.wind_now(39.0)[1] == "topic"  # the latest window (30-39 s, 360 m) is after the step
+    assert 9.0 < g.estimator.estimate < 9.5 and g.estimator.window_gradient == pytest.approx(0.1, rel=0.01)
+
+
 def test_a_faulty_speed_gives_a_finite_command_within_the_limits():
     plan = following_sim.straight_plan(5000.0, V)
     for speed in (1e300, 1e-300):

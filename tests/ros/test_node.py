@@ -27,9 +27,11 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from ros_helpers import RosProcess, RosTestNode
 
+from homotopy_guidance import conversions
 from homotopy_guidance.config import settings_from
 from homotopy_guidance.frames import RunwayFrame
 from homotopy_guidance.qos import qos_profile_latched
+from homotopy_guidance.wind import Wind
 
 LATCHED = qos_profile_latched()
 RUNWAY_X, RUNWAY_Y, RUNWAY_COURSE, ELEVATION = 1000.0, -500.0, 0.5, 100.0
@@ -445,8 +447,18 @@ def test_plan_approach_service_leaves_the_plan_in_force(module_node):
     assert bad.status == INVALID_INPUT and "turn" in bad.message
     short = probe.call(client, PlanApproach.Request(state=state_msg(probe.now(), TOO_SHORT))).path
     assert short.status == INFEASIBLE and short.message.startswith("short by ") and len(short.x) > 0
+    windy = probe.call(client, PlanApproach.Request(state=state_msg(probe.now(), RIGHT_BASE), downrange=12000.0,
+                                                    use_wind=True, wind=conversions.wind_vector(Wind(0.0, 10.0)))).path
+    assert windy.status == OK, windy.message
+    assert (windy.wind.x, windy.wind.y) == (0.0, 10.0) and (path.wind.x, path.wind.y) == (0.0, 0.0)  # not the node's
+    assert_ends_at_threshold(windy)
+    assert max(abs(a - b) for a, b in zip(windy.air_y, windy.y, strict=True)) > 100.0  # drifted 10 m/s north
+    bad_wind = PlanApproach.Request(state=state_msg(probe.now(), RIGHT_BASE), use_wind=True,
+                                    wind=conversions.wind_vector(Wind(math.nan, 0.0)))
+    bad_wind = probe.call(client, bad_wind).path
+    assert bad_wind.status == INVALID_INPUT and "non-finite wind" in bad_wind.message
+    served = {seconds(p.header.stamp) for p in (path, auto, bad, short, windy, bad_wind)}
     # The service published nothing (the topic may carry a periodic replan of the last state meanwhile).
-    served = {seconds(p.header.stamp) for p in (path, auto, bad, short)}
     assert not served & {seconds(p.header.stamp) for p in probe.paths[n_paths:]}
     latched = latched_now(probe)
     assert latched.x == in_force.x and latched.turn_direction == in_force.turn_direction == 1

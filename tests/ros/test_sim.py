@@ -188,6 +188,8 @@ def test_the_wind_message_is_mavros_wind_estimation_both_ways():
     assert (linear.x, linear.y, linear.z) == (-3.0, 4.0, 0.5) and msg.twist.twist.angular.z == 0.0
     assert np.array_equal(np.reshape(msg.twist.covariance, (6, 6)), np.diag([0.2**2] * 3 + [0.0] * 3))
     assert conversions.wind_of_message(msg) == w
+    vector = conversions.wind_vector(Wind(-3.0, 4.0))  # PlanApproach's request wind
+    assert (vector.x, vector.y, vector.z) == (-3.0, 4.0, 0.0) and conversions.wind_of_vector(vector) == Wind(-3.0, 4.0)
 
 
 # ------------------------------------------------------------------------------ gusts
