@@ -547,7 +547,10 @@ def final_approach(planner: Planner, state: EnvelopeState) -> tuple[float, float
 
 def moving_target_shortest(state: EnvelopeState, radius: float, length: float) -> float:
     """D [m]: the Dubins length (turn radius ``radius`` m) from the state at its air heading to the end of its air
-    path of ``length`` m (:meth:`EnvelopeState.air_threshold`; the threshold in still air)."""
+    path of ``length`` m (:meth:`EnvelopeState.air_threshold`; the threshold in still air); infinite in a wind
+    at or above the horizontal airspeed (no ground track holds)."""
+    if state.wind.speed >= state.horizontal_airspeed:
+        return math.inf
     tx, ty, course = state.air_threshold(length)
     c, s = math.cos(course), math.sin(course)
     dx, dy = state.x - tx, state.y - ty

@@ -272,6 +272,10 @@ def test_the_dubins_bound_in_a_headwind_is_to_the_moving_target() -> None:
         result = bound.label(state)
         assert result.shortest == pytest.approx(5000.0 + 0.2 * state.downrange)
         assert result.label is label, ratio
+    gale = bound.label(_state(180.0, 0.0, 5000.0, 3.0, wind=(50.0, 90.0)))  # beyond the airspeed: no track holds
+    assert gale.label is Label.INFEASIBLE and gale.shortest == math.inf
+    plan, record = plan_state(_state(180.0, 0.0, 5000.0, 3.0, wind=(50.0, 90.0)))
+    assert record["status"] == "INFEASIBLE" and "at or above the airspeed" in record["message"]
     tail = bound.label(_state(180.0, 0.0, 5000.0, 1.0, wind=(10.0, 0.0)))
     assert tail.shortest == pytest.approx(4000.0) and tail.label is Label.FEASIBLE  # 5000 >= 1.15 D = 4600
 
