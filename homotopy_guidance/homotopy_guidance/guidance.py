@@ -53,6 +53,7 @@ from .config import GuidanceConfig, Settings, same_geometry
 from .energy import GlideModel
 from .following import FollowingParams, PathFollower
 from .glide_estimate import GlideEstimateParams, GlideEstimator
+from .params import BY_FIELD
 from .planner import Command, Plan, Planner, StateSample, Status, progress, speed, state_reason
 from .wind import Wind, WindFilter, WindSample, air_velocity, ground_speed
 
@@ -277,9 +278,11 @@ class Guidance:
         return p
 
     def _reserve(self, s: StateSample, now: float) -> float:
-        """glide.reserve plus the gusts': k V sigma_g / g (k = glide.gust_reserve), m of height."""
+        """glide.reserve plus the gusts': k V sigma_g / g (k = glide.gust_reserve), m of height, within the
+        parameter's range (a wild wind estimate must not make the configuration invalid)."""
         cfg = self.planner.cfg
-        return cfg.reserve + cfg.gust_reserve * speed(s, cfg) * self._gust_rms(now) / STANDARD_GRAVITY
+        gusts = cfg.gust_reserve * speed(s, cfg) * self._gust_rms(now) / STANDARD_GRAVITY
+        return min(cfg.reserve + gusts, BY_FIELD["reserve"].high)
 
     def command(self, now: float, commit: bool = True) -> Command:
         """Bank command now: the path following of the plan in force, or wings level when input is stale

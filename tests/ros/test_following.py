@@ -228,6 +228,12 @@ def test_in_gusts_the_guidance_plans_in_the_mean_wind_and_keeps_a_gust_reserve()
     plan = g.plan(g.latest, 60.0)
     extra = cfg.gust_reserve * speed * rms / G
     assert plan.status is Status.OK and plan.height_margin == pytest.approx(cfg.reserve + extra, abs=0.5)
+    wild = guidance(cfg)  # a wind estimate scattering by 300 m/s: the reserve stays a valid parameter value
+    for k in range(300):
+        wild.accept_wind(WindSample(30.0 + 0.1 * k, 99.0 * (-1) ** k, 0.0, 0.0), 30.0 + 0.1 * k)
+    assert float(wild.diagnostic_values(60.0)[0]["wind gust rms [m/s]"]) > 60.0  # k V sigma_g / g > 1000 m
+    wild.accept(g.latest, 60.0)
+    assert wild.plan(wild.latest, 60.0).status is Status.INFEASIBLE  # short of energy, not a crash
     calm = guidance(cfg)
     calm.accept(g.latest, 60.0)
     assert calm.plan(calm.latest, 60.0).height_margin == pytest.approx(cfg.reserve, abs=0.5)
