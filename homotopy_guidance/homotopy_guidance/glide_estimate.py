@@ -53,6 +53,7 @@ import numpy as np
 from homotopy_core import STANDARD_GRAVITY as G
 
 from .energy import GlideModel
+from .wind import Wind, air_heading
 
 ESTIMATE_RANGE = (0.5, 1.5)
 """The window's glide ratio is taken within these shares of the parameter's: a book value wrong by more is a
@@ -137,9 +138,10 @@ class GlideSample:
     def air_velocity(self) -> tuple[float, float]:
         """The horizontal air velocity (m/s, east and north): the airspeed along the heading that makes good
         the track in the wind (the track's if no heading does)."""
-        east, north, _ = self.wind
-        ratio = (-east * math.sin(self.track) + north * math.cos(self.track)) / self.airspeed
-        heading = self.track - math.asin(ratio) if abs(ratio) < 1.0 else self.track
+        try:
+            heading = float(air_heading(self.track, self.airspeed, Wind(self.wind[0], self.wind[1])))
+        except ValueError:
+            heading = self.track
         return self.airspeed * math.cos(heading), self.airspeed * math.sin(heading)
 
 
