@@ -95,8 +95,8 @@ def breakdown(case: Case, nodes: int = 100, rounds: int = 200) -> Breakdown:
 
 @numba.njit(nogil=True)
 def _repeat_parts(calls, part, psi, lam3, lam4, b, h, work, out) -> None:  # noqa: ANN001
-    """``calls`` times one piece of ``_linear.linear_solve`` (part 0..5), in compiled code."""
-    sweep, trig, ab, rhs, piv, coef = work
+    """``calls`` times one piece of ``_linear.linear_solve`` (part 0..6), in compiled code."""
+    sweep, trig, ab, rhs, piv, coef, ric = work
     n = psi.shape[0] - 1
     m = n // 2
     q = np.zeros((2, 2, _linear.NC))
@@ -118,6 +118,8 @@ def _repeat_parts(calls, part, psi, lam3, lam4, b, h, work, out) -> None:  # noq
             _linear._combine(sweep[0], m + 1, u[0], u[1], u[4], u[5], 0, 1, out)
             _linear._combine(sweep[1], n - m, u[2], u[3], u[4], u[5], n, -1, out)
             _linear.recover_xy(trig[0], trig[1], b, h, u[4], u[5], out)
+        elif part == 5:
+            _linear.riccati_solve(trig[0], trig[1], lam3, lam4, coef, b, h, ric, rhs, out)
         else:
             _linear.band_solve(trig[0], trig[1], lam3, lam4, coef, b, h, ab, rhs, piv, out)
 
@@ -128,6 +130,7 @@ KERNEL_PARTS = (
     "two shooting sweeps (5 columns each)",
     "6 x 6 matching system and its solve",
     "node values from the columns, x and y by cumulative sums",
+    "Riccati sweep instead (when shooting is refused, for comparison)",
     "pivoted banded LU path instead (the fallback, for comparison)",
 )
 
@@ -137,7 +140,8 @@ def kernel_parts(case: Case, nodes: int = 100, calls: int = 2000, rounds: int = 
 
     The least time over ``rounds`` blocks of ``calls`` calls (what the piece costs when the
     shared machine leaves it alone; a burst of other work inflates single blocks). "rest" is
-    what the whole solve takes beyond its pieces (the fallback is not one of them).
+    what the whole solve takes beyond its pieces (the Riccati sweep and the LU, not taken by the
+    solve timed here, are not among them).
     """
     problem, z, b = _start(case, nodes)
     zn, (lam3, lam4) = split(z, nodes)
@@ -151,7 +155,7 @@ def kernel_parts(case: Case, nodes: int = 100, calls: int = 2000, rounds: int = 
             _repeat_parts(calls, p, psi, lam3, lam4, b, h, work, out)
 
         med[name] = min(_per_call(block, 1) for _ in range(rounds)) / calls
-    named = sum(med[name] for name in KERNEL_PARTS[1:-1])
+    named = sum(med[name] for name in KERNEL_PARTS[1:-2])
     med["rest (calls, checks)"] = med[KERNEL_PARTS[0]] - named
     return med
 

@@ -33,16 +33,37 @@ The sweeps accumulate the quadrature rows q (2 x 5 per side) as they go, and u s
 
 That is ~5 x 22 flops per node, no pivoting across nodes and no fill-in.
 
-**Fallback.** Shooting amplifies rounding by the growth of the unit responses over half
-the path (about exp(|c|**0.25 rF / 2)); measured against a sparse LU, the relative error
-stays below 1e-15 x growth + 1e-12 (tests/core/test_discretisation.py).
-When the growth exceeds SHOOTING_GROWTH_LIMIT, or the 6 x 6 system is singular, the same
-system is solved by the pivoted banded LU of the reduced unknowns (bandwidth 5 + 3, three
-right-hand sides, a 2 x 2 Schur complement for lam3, lam4), which also decides whether J is
-singular. Approach costates of real cases without limits (|lam| <= 1e4) stay far below the
-limit; the bank barrier near its bound is what sends solves to the LU. The
-cost stays bounded before solving: shooting always runs, and a system that falls back adds
-one LU (~6x the shooting's time), so the worst case is the bound x (shooting + LU).
+**Riccati sweep** (when shooting is not to be trusted). Shooting amplifies rounding by the
+growth of the unit responses over half the path (about exp(|c|**0.25 rF / 2)); measured
+against a sparse LU, the relative error stays below 1e-15 x growth + 1e-12
+(tests/core/test_discretisation.py). When the growth exceeds SHOOTING_GROWTH_LIMIT, or the
+6 x 6 system is singular, the same reduced system is solved by a sweep that carries the
+relation between states x = (kappa, psi) and costates p = (lam1, lam2) instead of the
+responses themselves. With the interval's transfer w_{k+1} = Phi_k w_k + F_k (Phi = B^-1 A
+and F = B^-1 (b, G) for three right-hand sides: b and the lam3, lam4 columns G; 2 x 2 blocks
+Phi_xx, Phi_xp, Phi_px, Phi_pp)::
+
+    x_k = S_k p_k + v_k,    S_0 = 0, v_0 = (kappa_0, psi_0)
+    M_k = Phi_px S_k + Phi_pp,    t_k = Phi_px v_k + F_p
+    S_{k+1} = (Phi_xx S_k + Phi_xp) M_k^-1,    v_{k+1} = Phi_xx v_k + F_x - S_{k+1} t_k
+
+then p_N from x_N = S_N p_N + v_N, and back: p_k = M_k^-1 (p_{k+1} - t_k), x_k = S_k p_k +
+v_k. S follows the subspace the forward dynamics draw everything into, so nothing grows
+with the path's length (the sweep is a block LU of the nodes in order, without pivoting):
+relative error <= 2e-10 against a sparse LU with costates up to 1e6, where shooting is
+rejected (tests). The 2 x 2 pivots M_k and S_N must stay above RICCATI_RCOND of their
+size. The lam3, lam4 part and the quadrature rows are then those of the LU below. About
+2x a shooting solve: the transfer carries 7 columns instead of 5, over the whole path.
+
+**Fallback.** When the Riccati sweep also refuses (a pivot too small, or a value not
+finite), the system is solved by the pivoted banded LU of the reduced unknowns (bandwidth
+5 + 3, three right-hand sides, a 2 x 2 Schur complement for lam3, lam4), which also decides
+whether J is singular. The bank barrier near its bound is what sends solves past shooting;
+the Riccati sweep takes them (the planner over bench/constrained.py's 2,000 states: 0 of its
+181,376 solves reached the LU, 2,109 before the sweep, with the same solves and outcomes).
+The cost stays bounded before solving: shooting always runs, a system it refuses adds a
+Riccati sweep (~2x shooting), and one the sweep refuses an LU (~7x), so the worst case is the
+bound x (shooting + sweep + LU).
 """
 
 from __future__ import annotations
@@ -58,13 +79,15 @@ NC = 5
 SHOOTING_GROWTH_LIMIT = 1e10
 """Largest growth of a unit response for which the shooting answer is kept (relative error
 <= ~1e-5: the answer is a Newton or RK4 direction, and every residual is evaluated exactly, so
-it costs convergence speed at most; measured with the limits inside, 1e6 sent 43 % of the
-barrier's solves to the LU, 1e10 24 %, at the same coverage)."""
+it costs convergence speed at most; measured with the limits inside, before the Riccati sweep,
+1e6 sent 43 % of the barrier's solves to the LU, 1e10 24 %, at the same coverage)."""
 PIVOT_RCOND = 1e-13
 """Pivot size (of the equilibrated 6 x 6 system) below which shooting gives way to the LU."""
 LOWER, UPPER = 5, 3
 """Lower and upper bandwidth of the reduced (kappa, psi, lam1, lam2) system of the LU path
 (the bank barrier's d lam1 / d kappa_k entry is the one 5 below the diagonal)."""
+RICCATI_RCOND = 1e-10
+"""Relative size of a 2 x 2 pivot of the Riccati sweep below which it gives way to the LU."""
 SCHUR_RCOND = 1e-13
 """Relative size below which the LU path's 2 x 2 Schur complement is singular."""
 SOLVED, SINGULAR_BAND, SINGULAR_SCHUR = 0, 1, 2
@@ -77,11 +100,12 @@ _REDUCED = (KAPPA, PSI, LAM1, LAM2)
 def workspace(nodes: int) -> tuple:
     """Work arrays of :func:`linear_solve` for N = ``nodes`` (allocated once per solve run).
 
-    Returns ``(sweep, trig, ab, rhs, piv, coef)``: the two sweeps' columns, shape
+    Returns ``(sweep, trig, ab, rhs, piv, coef, ric)``: the two sweeps' columns, shape
     (2, N - N // 2 + 1, 4, NC); sin and cos of psi, shape (2, N + 1); the LU path's band,
     right-hand sides and pivots, shapes (4 (N + 1), 14), (4 (N + 1), 3), (4 (N + 1),); and
     the nodes' coefficients (a, b) of the module docstring, shape (2, N + 1), set to the
-    problem without limits (a = -1, b = 0): a solve with limits overwrites them.
+    problem without limits (a = -1, b = 0): a solve with limits overwrites them; the Riccati
+    sweep's matrices, shape (N + 1, 2, 10).
     """
     m = 4 * (nodes + 1)
     coef = np.empty((2, nodes + 1))
@@ -94,12 +118,14 @@ def workspace(nodes: int) -> tuple:
         np.empty((m, 3)),
         np.empty(m, dtype=np.int64),
         coef,
+        np.empty((nodes + 1, 2, 10)),
     )
 
 
 @numba.njit(cache=True, nogil=True)
 def linear_solve(psi, lam3, lam4, b, h, work, out) -> tuple:  # noqa: ANN001 (numba signature)
-    """Solve J(z) dz = b: shooting, or the pivoted LU when shooting would be inaccurate.
+    """Solve J(z) dz = b: shooting; the Riccati sweep when shooting would be inaccurate; the pivoted LU
+    when the sweep refuses too.
 
     Parameters
     ----------
@@ -119,13 +145,15 @@ def linear_solve(psi, lam3, lam4, b, h, work, out) -> tuple:  # noqa: ANN001 (nu
     Returns
     -------
     (code, fell_back) : (int, bool)
-        SOLVED, SINGULAR_BAND or SINGULAR_SCHUR; whether the LU path was taken.
+        SOLVED, SINGULAR_BAND or SINGULAR_SCHUR; whether the LU path was taken (neither sweep).
     """
-    sweep, trig, ab, rhs, piv, coef = work
+    sweep, trig, ab, rhs, piv, coef, ric = work
     for j in range(psi.shape[0]):
         trig[0, j] = np.sin(psi[j])
         trig[1, j] = np.cos(psi[j])
     if shooting_solve(trig[0], trig[1], lam3, lam4, coef, b, h, sweep, out):
+        return SOLVED, False
+    if riccati_solve(trig[0], trig[1], lam3, lam4, coef, b, h, ric, rhs, out):
         return SOLVED, False
     return band_solve(trig[0], trig[1], lam3, lam4, coef, b, h, ab, rhs, piv, out), True
 
@@ -248,12 +276,14 @@ def _sweep(sin_psi, cos_psi, lam3, lam4, coef, b, h, forward, w, q) -> float:  #
 def _step(src, dst, e, hd, hd2, ends, qs, qc, q) -> None:  # noqa: ANN001
     """dst = B^-1 (A src + e) for every column (B, A of one interval, closed form); q += (qs, qc) psi.
 
+    src, dst, e have shape (4, C), q (2, C), for any number C of columns.
+
     ``ends`` = (a, b at the source node, a, b at the destination, c_from, c_to (times h/2),
     1 / det B) of the interval (module docstring).
     """
     a_from, b_from, a_to, b_to, c_from, c_to, inv = ends
     ha_from, hb_from, ha_to, hb_to = hd * a_from, hd * b_from, hd * a_to, hd * b_to
-    for c in range(NC):
+    for c in range(src.shape[1]):
         kappa, psi, lam1, lam2 = src[0, c], src[1, c], src[2, c], src[3, c]
         r1 = psi + hd * kappa + e[0, c]  # psi row
         r2 = kappa + ha_from * lam1 + e[1, c]  # kappa row
@@ -357,6 +387,119 @@ def _combine(w, count, u1, u2, g3, g4, first, step, out) -> None:  # noqa: ANN00
             out[o + _REDUCED[v]] = row[0] + u1 * row[1] + u2 * row[2] + g3 * row[3] + g4 * row[4]
 
 
+# --- Riccati sweep (the stable second path) ---------------------------------------------------
+
+
+@numba.njit(cache=True, nogil=True)
+def riccati_solve(sin_psi, cos_psi, lam3, lam4, coef, b, h, ric, rhs, out) -> bool:  # noqa: ANN001
+    """The Riccati sweep of the module docstring; False if a 2 x 2 pivot is too small or not finite.
+
+    ``ric`` (shape (N + 1, 2, 10)) holds, per node, S_k (columns 0-1), v_k (2-4), M_k^-1 (5-6) and
+    t_k (7-9); ``rhs`` (4 (N + 1), 3) receives the reduced system's three solutions, as from
+    :func:`band_solve`'s LU; out as there, written only on success.
+    """
+    n = sin_psi.shape[0] - 1
+    if not _riccati_forward(sin_psi, cos_psi, lam3, lam4, coef, b, h, ric):
+        return False
+    end = N_BC + NODE_VARS * n
+    s = ric[n]
+    ok, p0, p1 = _solve_2x2_rel(s[0, 0], s[0, 1], s[1, 0], s[1, 1], b[end + KAPPA] - s[0, 2], b[end + PSI] - s[1, 2])
+    if not ok:
+        return False
+    p = np.empty((2, 3))
+    p[0, 0], p[1, 0] = p0, p1
+    for col in range(1, 3):
+        _, p0, p1 = _solve_2x2_rel(s[0, 0], s[0, 1], s[1, 0], s[1, 1], -s[0, 2 + col], -s[1, 2 + col])
+        p[0, col], p[1, col] = p0, p1
+    for k in range(n, -1, -1):
+        r = ric[k]
+        if k < n:  # p_k = M_k^-1 (p_k+1 - t_k)
+            for col in range(3):
+                d0, d1 = p[0, col] - r[0, 7 + col], p[1, col] - r[1, 7 + col]
+                p[0, col] = r[0, 5] * d0 + r[0, 6] * d1
+                p[1, col] = r[1, 5] * d0 + r[1, 6] * d1
+        for col in range(3):  # x_k = S_k p_k + v_k
+            rhs[4 * k, col] = r[0, 0] * p[0, col] + r[0, 1] * p[1, col] + r[0, 2 + col]
+            rhs[4 * k + 1, col] = r[1, 0] * p[0, col] + r[1, 1] * p[1, col] + r[1, 2 + col]
+            rhs[4 * k + 2, col] = p[0, col]
+            rhs[4 * k + 3, col] = p[1, col]
+    if not np.all(np.isfinite(rhs)):
+        return False
+    return _with_quadrature(sin_psi, cos_psi, b, h, rhs, out) == SOLVED
+
+
+@numba.njit(cache=True, nogil=True)
+def _riccati_forward(sin_psi, cos_psi, lam3, lam4, coef, b, h, ric) -> bool:  # noqa: ANN001
+    """S_k, v_k, M_k^-1, t_k of every interval from node 0 (S_0 = 0, v_0 the initial kappa, psi)."""
+    n = sin_psi.shape[0] - 1
+    hd = 0.5 * h
+    hd2 = hd * hd
+    ric[0, :, :] = 0.0
+    ric[0, 0, 2] = b[KAPPA]
+    ric[0, 1, 2] = b[PSI]
+    src = np.zeros((4, 7))
+    for v in range(4):
+        src[v, v] = 1.0
+    e = np.zeros((4, 7))
+    phi = np.empty((4, 7))  # [Phi | F]: w_k+1 = Phi w_k + F (b, G3, G4)
+    q = np.zeros((2, 7))
+    for k in range(n):
+        f = N_BC + NODE_VARS * k
+        e[0, 4], e[1, 4], e[2, 4], e[3, 4] = b[f + PSI], b[f + KAPPA], b[f + LAM2], b[f + LAM1]
+        e[2, 5] = -hd * (sin_psi[k] + sin_psi[k + 1])
+        e[2, 6] = hd * (cos_psi[k] + cos_psi[k + 1])
+        c_from = hd * (lam3 * cos_psi[k] + lam4 * sin_psi[k])
+        c_to = hd * (lam3 * cos_psi[k + 1] + lam4 * sin_psi[k + 1])
+        a_to, b_to = coef[0, k + 1], coef[1, k + 1]
+        inv = 1.0 / (1.0 - hd2 * a_to * b_to + hd2 * hd * c_to * a_to)
+        _step(src, phi, e, hd, hd2, (coef[0, k], coef[1, k], a_to, b_to, c_from, c_to, inv), 0.0, 0.0, q)
+        if not _riccati_step(phi, ric[k], ric[k + 1]):
+            return False
+    return True
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def _riccati_step(phi, here, there) -> bool:  # noqa: ANN001
+    """S, v at node k + 1 and M^-1, t of interval k (into ``here``) from ``phi`` = [Phi | F] (4 x 7)."""
+    s00, s01, s10, s11 = here[0, 0], here[0, 1], here[1, 0], here[1, 1]
+    # M = Phi_px S + Phi_pp, G = Phi_xx S + Phi_xp
+    m00 = phi[2, 0] * s00 + phi[2, 1] * s10 + phi[2, 2]
+    m01 = phi[2, 0] * s01 + phi[2, 1] * s11 + phi[2, 3]
+    m10 = phi[3, 0] * s00 + phi[3, 1] * s10 + phi[3, 2]
+    m11 = phi[3, 0] * s01 + phi[3, 1] * s11 + phi[3, 3]
+    det = m00 * m11 - m01 * m10
+    scale = max(abs(m00), abs(m01), abs(m10), abs(m11))
+    if not abs(det) > RICCATI_RCOND * scale * scale:
+        return False
+    i00, i01, i10, i11 = m11 / det, -m01 / det, -m10 / det, m00 / det
+    here[0, 5], here[0, 6], here[1, 5], here[1, 6] = i00, i01, i10, i11
+    g00 = phi[0, 0] * s00 + phi[0, 1] * s10 + phi[0, 2]
+    g01 = phi[0, 0] * s01 + phi[0, 1] * s11 + phi[0, 3]
+    g10 = phi[1, 0] * s00 + phi[1, 1] * s10 + phi[1, 2]
+    g11 = phi[1, 0] * s01 + phi[1, 1] * s11 + phi[1, 3]
+    n00, n01 = g00 * i00 + g01 * i10, g00 * i01 + g01 * i11  # S_k+1 = G M^-1
+    n10, n11 = g10 * i00 + g11 * i10, g10 * i01 + g11 * i11
+    there[0, 0], there[0, 1], there[1, 0], there[1, 1] = n00, n01, n10, n11
+    for col in range(3):  # t = Phi_px v + F_p;  v_k+1 = Phi_xx v + F_x - S_k+1 t
+        v0, v1 = here[0, 2 + col], here[1, 2 + col]
+        t0 = phi[2, 0] * v0 + phi[2, 1] * v1 + phi[2, 4 + col]
+        t1 = phi[3, 0] * v0 + phi[3, 1] * v1 + phi[3, 4 + col]
+        here[0, 7 + col], here[1, 7 + col] = t0, t1
+        there[0, 2 + col] = phi[0, 0] * v0 + phi[0, 1] * v1 + phi[0, 4 + col] - (n00 * t0 + n01 * t1)
+        there[1, 2 + col] = phi[1, 0] * v0 + phi[1, 1] * v1 + phi[1, 4 + col] - (n10 * t0 + n11 * t1)
+    return np.isfinite(det)
+
+
+@numba.njit(cache=True, nogil=True)
+def _solve_2x2_rel(s00, s01, s10, s11, t0, t1) -> tuple:  # noqa: ANN001
+    """:func:`solve_2x2` with the Riccati sweep's pivot limit."""
+    det = s00 * s11 - s01 * s10
+    scale = max(abs(s00), abs(s01), abs(s10), abs(s11))
+    if not abs(det) > RICCATI_RCOND * scale * scale:
+        return False, 0.0, 0.0
+    return True, (s11 * t0 - s01 * t1) / det, (s00 * t1 - s10 * t0) / det
+
+
 # --- pivoted banded LU (fallback) ----------------------------------------------------------
 
 
@@ -367,11 +510,19 @@ def band_solve(sin_psi, cos_psi, lam3, lam4, coef, b, h, ab, rhs, piv, out) -> i
     Work arrays ab, rhs, piv as in :func:`workspace`, coef shape (2, N + 1). Returns SOLVED,
     SINGULAR_BAND or SINGULAR_SCHUR.
     """
-    n = sin_psi.shape[0] - 1
     _fill(sin_psi, cos_psi, lam3, lam4, coef, b, h, ab, rhs)
     if band_lu(ab, LOWER, UPPER, piv) != 0:
         return SINGULAR_BAND
     band_lu_solve(ab, LOWER, UPPER, piv, rhs)
+    return _with_quadrature(sin_psi, cos_psi, b, h, rhs, out)
+
+
+@numba.njit(cache=True, nogil=True)
+def _with_quadrature(sin_psi, cos_psi, b, h, rhs, out) -> int:  # noqa: ANN001
+    """out from the reduced system's three solutions ``rhs`` (shape (4 (N + 1), 3): for b, and for
+    the lam3, lam4 columns G, row 4 j + v the v-th of (kappa, psi, lam1, lam2) at node j) and the
+    2 x 2 Schur complement of the quadrature rows: SOLVED or SINGULAR_SCHUR."""
+    n = sin_psi.shape[0] - 1
     dx, dy = quadrature_rhs(b, n)
     cw0 = cw1 = 0.0
     cy00 = cy01 = cy10 = cy11 = 0.0

@@ -37,9 +37,9 @@ so they are eliminated into two rows on psi (``sum_j w_j sin psi_j dpsi_j`` etc.
 trapezoidal weights) and recovered afterwards by a cumulative sum. What remains is a
 banded system of 4 (N + 1) unknowns (kappa, psi, lam1, lam2) with lower and upper
 bandwidth 3, bordered by the two constant costates and the two quadrature rows. It is
-solved by two-sided shooting (a sweep from each end, a 6 x 6 system in the middle), with
-the pivoted banded LU as the fallback when shooting would lose accuracy:
-:mod:`homotopy_core._linear`.
+solved by two-sided shooting (a sweep from each end, a 6 x 6 system in the middle); when
+shooting would lose accuracy, by a Riccati sweep, and when that refuses, by the pivoted
+banded LU: :mod:`homotopy_core._linear`.
 
 :func:`residual` and :func:`jacobian` here are the readable numpy references; the solve
 itself runs the compiled residual of :mod:`homotopy_core._kernels`, which the tests

@@ -68,8 +68,8 @@ class ApproachResult:
     costate_solves : int
         Least-squares solves of the costate estimate (seed Eq. 17): 1 on a cold start.
     fallback_solves : int
-        Of ``linear_solves``, those that took the pivoted banded LU instead of the faster
-        shooting (very large costates; see :mod:`homotopy_core._linear`).
+        Of ``linear_solves``, those that took the pivoted banded LU: refused by both faster
+        sweeps, shooting and the Riccati sweep (see :mod:`homotopy_core._linear`).
     r, kappa, psi, x, y, u : ndarray, shape (nodes + 1,)
         Downrange, curvature, heading, position and curvature rate.
     lam : ndarray, shape (nodes + 1, 4)

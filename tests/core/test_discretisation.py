@@ -5,8 +5,9 @@ the limits inside the conditions (the bank barrier and the saturated input, ``CO
 
 * ``jacobian`` (sparse) against central finite differences of ``residual``;
 * the compiled residual (``_kernels.residual``) against the numpy ``residual``;
-* ``StructuredSolver.solve`` (numba: shooting, or the pivoted banded LU) and each of its two
-  paths on its own against ``scipy.sparse.linalg.spsolve`` of the sparse Jacobian;
+* ``StructuredSolver.solve`` (numba: shooting, the Riccati sweep or the pivoted banded LU) and
+  each of its three paths on its own against ``scipy.sparse.linalg.spsolve`` of the sparse
+  Jacobian;
 * ``estimate_costates`` (numba normal equations) against a dense ``numpy.linalg.lstsq`` on the
   costate columns P of the dense Jacobian, with q = f(X, Lambda = 0) (seed Eq. 16-17).
 """
@@ -198,12 +199,13 @@ def test_compiled_residual_matches_numpy_reference(nodes, con):
 
 
 def _paths(z: np.ndarray, b: np.ndarray, nodes: int, h: float,
-           con=None) -> tuple[np.ndarray | None, np.ndarray, float]:
-    """(shooting answer or None if rejected, pivoted LU answer, growth of the shooting sweeps)."""
+           con=None) -> tuple[np.ndarray | None, np.ndarray, float, np.ndarray | None]:
+    """(shooting answer or None if rejected, pivoted LU answer, growth of the shooting sweeps,
+    Riccati sweep answer or None if rejected)."""
     zn, lam = split(z, nodes)
     psi = np.ascontiguousarray(zn[:, PSI])
     sin, cos = np.sin(psi), np.cos(psi)
-    sweep, _, ab, rhs, piv, coef = _linear.workspace(nodes)
+    sweep, _, ab, rhs, piv, coef, ric = _linear.workspace(nodes)
     if con is not None:
         _limits.fill_coefficients(np.ascontiguousarray(zn[:, KAPPA]), np.ascontiguousarray(zn[:, LAM1]), con, coef)
     q = np.zeros((2, 2, _linear.NC))
@@ -215,7 +217,9 @@ def _paths(z: np.ndarray, b: np.ndarray, nodes: int, h: float,
     ok = _linear.shooting_solve(sin, cos, lam[0], lam[1], coef, b, h, sweep, shot)
     lu = np.empty_like(z)
     assert _linear.band_solve(sin, cos, lam[0], lam[1], coef, b, h, ab, rhs, piv, lu) == _linear.SOLVED
-    return (shot if ok else None), lu, growth
+    swept = np.empty_like(z)
+    swept_ok = _linear.riccati_solve(sin, cos, lam[0], lam[1], coef, b, h, ric, rhs, swept)
+    return (shot if ok else None), lu, growth, (swept if swept_ok else None)
 
 
 @pytest.mark.parametrize("nodes", NODES)
@@ -231,11 +235,35 @@ def test_shooting_and_pivoted_lu_each_match_sparse_lu(nodes, con):
         b = rng.normal(size=n_equations(nodes))
         con_s = _scaled(con, lam_scale)
         ref = spla.spsolve(jacobian(z, problem, con_s).tocsc(), b)
-        shot, lu, growth = _paths(z, b, nodes, problem.rf / nodes, con_s)
+        shot, lu, growth, swept = _paths(z, b, nodes, problem.rf / nodes, con_s)
         assert growth < _linear.SHOOTING_GROWTH_LIMIT
         assert shot is not None
+        assert swept is not None
         assert _relative_error(shot, ref) <= 1e-10
         assert _relative_error(lu, ref) <= 1e-9
+        assert _relative_error(swept, ref) <= 1e-9
+
+
+@pytest.mark.parametrize("nodes", (*NODES, 200))
+@pytest.mark.parametrize("con", CONS.values(), ids=CONS.keys())
+def test_riccati_sweep_matches_sparse_lu_where_shooting_is_rejected(nodes, con):
+    """The Riccati sweep does not lose accuracy with the path's growth: costates from 1 to 1e6,
+    and lam3, lam4 of 3e6 (where shooting is rejected at N >= 100: growth ~1e13), every answer
+    within 1e-9 of spsolve (measured <= 2e-10), none refused."""
+    rng = np.random.default_rng(8100 + nodes)
+    problem = _problem(nodes)
+    for lam_scale in (1.0, 1e1, 1e2, 1e3, 1e4, 1e5, 1e6, None):
+        z = _random_z(rng, nodes, lam_scale or 1.0)
+        if lam_scale is None:
+            z[-N_GLOBAL:] = (3e6, -2.1e6)
+        b = rng.normal(size=n_equations(nodes))
+        con_s = _scaled(con, lam_scale or 1.0)
+        ref = spla.spsolve(jacobian(z, problem, con_s).tocsc(), b)
+        shot, _, _, swept = _paths(z, b, nodes, problem.rf / nodes, con_s)
+        if lam_scale is None and nodes >= 100:
+            assert shot is None
+        assert swept is not None
+        assert _relative_error(swept, ref) <= 1e-9
 
 
 def test_shooting_error_stays_below_its_growth_bound():
@@ -251,33 +279,44 @@ def test_shooting_error_stays_below_its_growth_bound():
         z = _random_z(rng, nodes, lam_scale)
         b = rng.normal(size=n_equations(nodes))
         ref = spla.spsolve(jacobian(z, problem).tocsc(), b)
-        shot, _, growth = _paths(z, b, nodes, problem.rf / nodes)
+        shot, _, growth, _ = _paths(z, b, nodes, problem.rf / nodes)
         assert (shot is None) == (growth > _linear.SHOOTING_GROWTH_LIMIT)
         if shot is not None:
             assert _relative_error(shot, ref) <= 1e-15 * growth + 1e-12
     z = _random_z(rng, nodes)
     z[-N_GLOBAL:] = (3e6, -2.1e6)
-    _, _, growth = _paths(z, rng.normal(size=n_equations(nodes)), nodes, problem.rf / nodes)
+    _, _, growth, _ = _paths(z, rng.normal(size=n_equations(nodes)), nodes, problem.rf / nodes)
     assert growth > _linear.SHOOTING_GROWTH_LIMIT
 
 
-def test_large_costates_take_the_pivoted_lu():
-    """The solve reports the path it took; beyond the growth limit it is the LU."""
+def test_large_costates_take_the_riccati_sweep_and_a_singular_system_the_lu():
+    """The solve reports whether it took the LU. Beyond shooting's growth limit the Riccati sweep
+    answers (as accurately as spsolve); a singular J (an input that does not move kappa: du/dlam1 = 0
+    at every node) is refused by both sweeps, and the LU says singular."""
     rng = np.random.default_rng(11)
     nodes = 100
     problem = _problem(nodes)
-    work = _linear.workspace(nodes)
+    h = problem.rf / nodes
     b = rng.normal(size=n_equations(nodes))
     out = np.empty(n_unknowns(nodes))
-    for lam, expect_fallback in (((3.0, -2.0), False), ((3e6, -2.1e6), True)):
+    for lam in ((3.0, -2.0), (3e6, -2.1e6)):
         z = _random_z(rng, nodes)
         z[-N_GLOBAL:] = lam
         zn, glob = split(z, nodes)
+        if lam[0] > 1e6:
+            assert _paths(z, b, nodes, h)[0] is None  # shooting refuses
         code, fell_back = _linear.linear_solve(
-            np.ascontiguousarray(zn[:, PSI]), glob[0], glob[1], b, problem.rf / nodes, work, out
+            np.ascontiguousarray(zn[:, PSI]), glob[0], glob[1], b, h, _linear.workspace(nodes), out
         )
         assert code == _linear.SOLVED
-        assert fell_back == expect_fallback
+        assert not fell_back
+        assert _relative_error(out, spla.spsolve(jacobian(z, problem).tocsc(), b)) <= 1e-9
+    work = _linear.workspace(nodes)
+    work[5][0, :] = 0.0  # the nodes' du/dlam1
+    zn, glob = split(_random_z(rng, nodes), nodes)
+    code, fell_back = _linear.linear_solve(np.ascontiguousarray(zn[:, PSI]), glob[0], glob[1], b, h, work, out)
+    assert fell_back
+    assert code == _linear.SINGULAR_BAND
 
 
 def test_dense_solve_of_the_matching_system():
