@@ -96,7 +96,7 @@ def breakdown(case: Case, nodes: int = 100, rounds: int = 200) -> Breakdown:
 @numba.njit(nogil=True)
 def _repeat_parts(calls, part, psi, lam3, lam4, b, h, work, out) -> None:  # noqa: ANN001
     """``calls`` times one piece of ``_linear.linear_solve`` (part 0..6), in compiled code."""
-    sweep, trig, ab, rhs, piv, coef, ric = work
+    sweep, trig, ab, rhs, piv, coef, ric, _ = work
     n = psi.shape[0] - 1
     m = n // 2
     q = np.zeros((2, 2, _linear.NC))

@@ -61,9 +61,9 @@ finite), the system is solved by the pivoted banded LU of the reduced unknowns (
 whether J is singular. The bank barrier near its bound is what sends solves past shooting;
 the Riccati sweep takes them (the planner over bench/constrained.py's 2,000 states: 0 of its
 181,376 solves reached the LU, 2,109 before the sweep, with the same solves and outcomes).
-The cost stays bounded before solving: shooting always runs, a system it refuses adds a
-Riccati sweep (~2x shooting), and one the sweep refuses an LU (~7x), so the worst case is the
-bound x (shooting + sweep + LU).
+The cost stays bounded before solving: a solve tries shooting, the sweep (~2x shooting) and
+the LU (~7x) in turn, stopping at the first that accepts (once shooting refused a system of a
+run, the sweep goes first), so the worst case is the bound x (shooting + sweep + LU).
 """
 
 from __future__ import annotations
@@ -100,12 +100,13 @@ _REDUCED = (KAPPA, PSI, LAM1, LAM2)
 def workspace(nodes: int) -> tuple:
     """Work arrays of :func:`linear_solve` for N = ``nodes`` (allocated once per solve run).
 
-    Returns ``(sweep, trig, ab, rhs, piv, coef, ric)``: the two sweeps' columns, shape
+    Returns ``(sweep, trig, ab, rhs, piv, coef, ric, order)``: the two sweeps' columns, shape
     (2, N - N // 2 + 1, 4, NC); sin and cos of psi, shape (2, N + 1); the LU path's band,
     right-hand sides and pivots, shapes (4 (N + 1), 14), (4 (N + 1), 3), (4 (N + 1),); and
     the nodes' coefficients (a, b) of the module docstring, shape (2, N + 1), set to the
     problem without limits (a = -1, b = 0): a solve with limits overwrites them; the Riccati
-    sweep's matrices, shape (N + 1, 2, 10).
+    sweep's matrices, shape (N + 1, 2, 10); and ``order[0]``, 1 once a solve of this workspace
+    was refused by shooting (:func:`linear_solve` then tries the Riccati sweep first).
     """
     m = 4 * (nodes + 1)
     coef = np.empty((2, nodes + 1))
@@ -119,13 +120,15 @@ def workspace(nodes: int) -> tuple:
         np.empty(m, dtype=np.int64),
         coef,
         np.empty((nodes + 1, 2, 10)),
+        np.zeros(1, dtype=np.int64),
     )
 
 
 @numba.njit(cache=True, nogil=True)
 def linear_solve(psi, lam3, lam4, b, h, work, out) -> tuple:  # noqa: ANN001 (numba signature)
     """Solve J(z) dz = b: shooting; the Riccati sweep when shooting would be inaccurate; the pivoted LU
-    when the sweep refuses too.
+    when the sweep refuses too. Once shooting refused a system of this ``work``, the sweep is tried
+    first (it costs ~2x shooting, a refused shooting ~1x on top), until it refuses one itself.
 
     Parameters
     ----------
@@ -147,14 +150,22 @@ def linear_solve(psi, lam3, lam4, b, h, work, out) -> tuple:  # noqa: ANN001 (nu
     (code, fell_back) : (int, bool)
         SOLVED, SINGULAR_BAND or SINGULAR_SCHUR; whether the LU path was taken (neither sweep).
     """
-    sweep, trig, ab, rhs, piv, coef, ric = work
+    sweep, trig, ab, rhs, piv, coef, ric, order = work
     for j in range(psi.shape[0]):
         trig[0, j] = np.sin(psi[j])
         trig[1, j] = np.cos(psi[j])
-    if shooting_solve(trig[0], trig[1], lam3, lam4, coef, b, h, sweep, out):
-        return SOLVED, False
-    if riccati_solve(trig[0], trig[1], lam3, lam4, coef, b, h, ric, rhs, out):
-        return SOLVED, False
+    if order[0] == 0:
+        if shooting_solve(trig[0], trig[1], lam3, lam4, coef, b, h, sweep, out):
+            return SOLVED, False
+        order[0] = 1  # neighbouring iterates have much the same growth: the sweep first from now on
+        if riccati_solve(trig[0], trig[1], lam3, lam4, coef, b, h, ric, rhs, out):
+            return SOLVED, False
+    else:
+        if riccati_solve(trig[0], trig[1], lam3, lam4, coef, b, h, ric, rhs, out):
+            return SOLVED, False
+        order[0] = 0
+        if shooting_solve(trig[0], trig[1], lam3, lam4, coef, b, h, sweep, out):
+            return SOLVED, False
     return band_solve(trig[0], trig[1], lam3, lam4, coef, b, h, ab, rhs, piv, out), True
 
 

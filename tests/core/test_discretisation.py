@@ -205,7 +205,7 @@ def _paths(z: np.ndarray, b: np.ndarray, nodes: int, h: float,
     zn, lam = split(z, nodes)
     psi = np.ascontiguousarray(zn[:, PSI])
     sin, cos = np.sin(psi), np.cos(psi)
-    sweep, _, ab, rhs, piv, coef, ric = _linear.workspace(nodes)
+    sweep, _, ab, rhs, piv, coef, ric, _ = _linear.workspace(nodes)
     if con is not None:
         _limits.fill_coefficients(np.ascontiguousarray(zn[:, KAPPA]), np.ascontiguousarray(zn[:, LAM1]), con, coef)
     q = np.zeros((2, 2, _linear.NC))
