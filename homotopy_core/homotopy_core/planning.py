@@ -72,6 +72,10 @@ intervals is within O(h**2) of the continuous one)."""
 RESOLUTION = 2e-3
 """Largest :func:`chord_shortfall` of a candidate on the problem's nodes; above it, it is refined on
 ``fine_factor`` times them (the verification allows 5e-3 of the length)."""
+RESIZE_RETRY_STEPS = 4
+"""RK4 steps of :func:`resize`'s second try (measured in glide mode over the envelope: one step loses
+a barrier solution when the energy balance first moves its length by ~5 %; four steps keep it in 5 of 6
+such plans, at ~0.5 ms, where planning the length again cold takes ~2.7 ms)."""
 INSIDE_LIMITS = 0.97
 """Stage 3 builds its start this fraction inside the bank and roll-rate limits (in the barrier's domain)."""
 START_INSIDE = 1.0 - 1e-6
@@ -97,9 +101,13 @@ class PlanOptions:
         A candidate whose grid does not resolve its turns (:data:`RESOLUTION`) is refined on
         this many times the problem's nodes (1: never).
     refine : HomotopyOptions
-        Options of that refinement (a warm start: one RK4 step, then the Newton corrector).
+        Options of that refinement (a warm start: one RK4 step, then the Newton corrector), and of
+        :func:`resize`.
     limits_inside : bool
         Stage 3.
+    resize_retry : HomotopyOptions
+        A :func:`resize` whose warm start with ``refine`` does not converge is solved once more
+        with these (more RK4 steps: a barrier solution moved by a few percent of its length).
     """
 
     homotopy: HomotopyOptions = field(default_factory=HomotopyOptions)
@@ -109,6 +117,7 @@ class PlanOptions:
     fine_factor: int = 2
     refine: HomotopyOptions = field(default_factory=lambda: HomotopyOptions(steps=1))
     limits_inside: bool = True
+    resize_retry: HomotopyOptions = field(default_factory=lambda: HomotopyOptions(steps=RESIZE_RETRY_STEPS))
 
     def __post_init__(self) -> None:
         if not (isinstance(self.fine_factor, int) and self.fine_factor >= 1):
@@ -166,9 +175,13 @@ def plan_bound(options: PlanOptions, turn: str = "auto", warm: bool = True) -> i
 
 
 def resize_bound(options: PlanOptions) -> int:
-    """Most linear solves of one :func:`resize` (a refinement of its answer included)."""
+    """Most linear solves of one :func:`resize` (its second try and a refinement of its answer included)."""
     fine = options.fine_factor if options.fine_factor > 1 else 0
-    return (fine + max(fine, 1)) * max(solve_bound(options.refine), solve_bound(options.refine, options.barrier))
+
+    def one(method: HomotopyOptions) -> int:
+        return max(solve_bound(method), solve_bound(method, options.barrier))
+
+    return max(fine, 1) * (one(options.refine) + one(options.resize_retry)) + fine * one(options.refine)
 
 
 def resize(problem: ApproachProblem, previous: Candidate, options: PlanOptions | None = None, *,
@@ -176,9 +189,10 @@ def resize(problem: ApproachProblem, previous: Candidate, options: PlanOptions |
     """``previous``'s path solved again for ``problem``: the same start, another downrange.
 
     A warm start from it on the branch it continues and on its grid, with the limits inside if
-    they were inside for it, by ``options.refine`` (one RK4 step and the Newton corrector): a
-    small change of the downrange (an energy balance, :mod:`homotopy_guidance.energy`) costs
-    :func:`resize_bound` linear solves at most. INFEASIBLE below D; otherwise the one candidate.
+    they were inside for it, by ``options.refine`` (one RK4 step and the Newton corrector), and if
+    that does not converge, once more by ``options.resize_retry``: a small change of the downrange
+    (an energy balance, :mod:`homotopy_guidance.energy`) costs :func:`resize_bound` linear solves at
+    most. INFEASIBLE below D; otherwise the one candidate.
     """
     options = options or PlanOptions()
     bound = resize_bound(options)
@@ -194,6 +208,10 @@ def resize(problem: ApproachProblem, previous: Candidate, options: PlanOptions |
     if barrier is not None:
         branch = _limited_start(branch)
     result = work.solve(branch, options.refine, guess=prev, guess_length_scale=previous_scale, barrier=barrier)
+    if not result.converged:
+        work.count(result)
+        result = work.solve(branch, options.resize_retry, guess=prev, guess_length_scale=previous_scale,
+                            barrier=barrier)
     work.add(result, previous.stage, barrier)
     return _outcome(work, d, bound)
 
