@@ -66,6 +66,15 @@ def test_every_params_file_in_the_tree_is_valid_with_known_names(path):
     assert settings_from(values).invalid_reason() == ""
 
 
+def test_the_deployed_params_file_holds_the_schema_defaults():
+    """The installed guidance.yaml is what a stack starts from: every value in it is the schema's
+    default (an engine-out glide), so the file and the docs' table cannot drift apart."""
+    values = load_params_file(PARAMS_FILES[0])
+    assert values["downrange.mode"] == "glide"
+    different = {name: v for name, v in values.items() if v != BY_NAME[name].default}
+    assert not different, f"guidance.yaml differs from the schema's defaults: {different}"
+
+
 def test_the_docs_table_is_the_schema():
     """Wherever the docs hold the parameter table, it is the one the schema generates."""
     expected = markdown_table()
