@@ -161,9 +161,9 @@ def starts(row: PlanRow, problem: hc.ApproachProblem) -> dict[str, tuple[float, 
     plan, n = row.plan, len(row.plan.arc_length) - 1
     dist = row.state.distance
     right, left = hc.approach.turn_branches(problem.psi0)
+    turn = 2.0 * math.pi
     out = {name: (psi0, line_start(problem, psi0, n))
-           for name, psi0 in zip(STARTS[:4], (right, left, right + hc.approach.TWO_PI, left - hc.approach.TWO_PI),
-                                 strict=True)}
+           for name, psi0 in zip(STARTS[:4], (right, left, right + turn, left - turn), strict=True)}
     psi = plan.heading - plan.heading[-1]
     out["the plan"] = (float(psi[0]), path_start(plan.arc_length / dist, (
         plan.curvature * dist, psi, plan.x / dist, plan.y / dist, plan.curvature_rate * dist**2), problem.rf, n))

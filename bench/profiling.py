@@ -13,11 +13,11 @@ import numba
 import numpy as np
 from cases import Case
 
-from homotopy_core import ApproachProblem, _kernels, _limits, _linear, linear_solve_count, solve_approach
-from homotopy_core.approach import straight_line_guess
-from homotopy_core.costate import estimate_costates
-from homotopy_core.discretisation import residual
-from homotopy_core.layout import PSI, split
+from homotopy_core import ApproachProblem, linear_solve_count, solve_approach
+from homotopy_core.approach import _kernels, _limits, _linear, straight_line_guess
+from homotopy_core.approach.costate import estimate_costates
+from homotopy_core.approach.layout import PSI, split
+from homotopy_core.reference.discretisation import residual
 
 
 @dataclass

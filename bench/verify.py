@@ -33,10 +33,10 @@ from cases import Case
 from solvers import Answer
 
 from homotopy_core import ApproachProblem
-from homotopy_core.costate import estimate_costates
-from homotopy_core.discretisation import StructuredSolver, residual, trapezoid_weights
-from homotopy_core.homotopy import SingularSystemError
-from homotopy_core.layout import KAPPA, LAM1, PSI, X, Y, n_unknowns, split
+from homotopy_core.approach.costate import estimate_costates
+from homotopy_core.approach.layout import KAPPA, LAM1, PSI, X, Y, n_unknowns, split
+from homotopy_core.reference.discretisation import StructuredSolver, residual, trapezoid_weights
+from homotopy_core.result import SingularSystemError
 
 SUBSTEPS = 16
 BC_TOL = 1e-2

@@ -1,8 +1,11 @@
 """homotopy_core: fixed-cost homotopy solvers for emergency-approach path optimisation.
 
-The seed paper's methods (Ueno, "Numerical Methods for Trajectory Optimization of
-Aircraft"): the indirect homotopy method on the approach problem (sections 3-4) and the
-direct method on the launch problem (section 5). No ROS import anywhere in this package.
+The methods of Seiya Ueno, "Numerical Methods for Trajectory Optimization of Aircraft": the
+indirect homotopy method on the approach problem (sections 3-4) with the planning around it,
+which is what runs on board (:mod:`homotopy_core.approach`), and the direct method on the launch
+problem (section 5, :mod:`homotopy_core.direct`); the numpy references the tests check the
+compiled solver against (:mod:`homotopy_core.reference`). Shared: the statuses and the result
+base (:mod:`.result`), SI <-> nondimensional (:mod:`.scaling`). No ROS import anywhere in this package.
 """
 
 from .approach import (
@@ -16,17 +19,25 @@ from .approach import (
     straight_line_guess,
     turn_branches,
 )
-from .direct import DirectOptions, DirectResult, solve_direct
-from .dubins import radius_for, shortest_length
-from .geometric import GeometricPath, flyable_path
-from .homotopy import HomotopyOptions
-from .launch import LaunchResult, linear_tangent_optimum, solve_launch
-from .limits import BarrierOptions, Limits
-from .planning import GEOMETRIC_TURN, Candidate, PlanOptions, PlanOutcome, plan, plan_bound, resize, resize_bound
-from .problem import ApproachProblem
-from .result import ApproachResult, SolveStatus
+from .approach.dubins import radius_for, shortest_length
+from .approach.geometric import GeometricPath, flyable_path
+from .approach.limits import BarrierOptions, Limits
+from .approach.options import HomotopyOptions
+from .approach.planning import (
+    GEOMETRIC_TURN,
+    Candidate,
+    PlanOptions,
+    PlanOutcome,
+    plan,
+    plan_bound,
+    resize,
+    resize_bound,
+)
+from .approach.problem import ApproachProblem
+from .approach.verify import Verification, verify_path
+from .direct import DirectOptions, DirectResult, LaunchResult, linear_tangent_optimum, solve_direct, solve_launch
+from .result import ApproachResult, SolveResult, SolveStatus
 from .scaling import STANDARD_GRAVITY, Scaling, bank_angle, bank_rate, curvature_from_bank, max_curvature
-from .verify import Verification, verify_path
 
 __all__ = [
     "STANDARD_GRAVITY",
@@ -45,6 +56,7 @@ __all__ = [
     "LaunchResult",
     "HomotopyOptions",
     "Scaling",
+    "SolveResult",
     "SolveStatus",
     "TurnPair",
     "bank_angle",

@@ -44,8 +44,8 @@ from . import (
     turn_branches,
     warm_up,
 )
+from .approach.problem import MIN_NODES
 from .figures import TURN_NAMES, figure_format_error, plot_launch, write_all
-from .problem import MIN_NODES
 
 EXIT_CONVERGED, EXIT_NOT_CONVERGED, EXIT_USAGE = 0, 1, 2
 SUMMARY_ROWS = 6

@@ -20,10 +20,10 @@ from matplotlib.cm import ScalarMappable
 from matplotlib.colors import Normalize
 from matplotlib.figure import Figure
 
-from .approach import solve_approach, straight_line_guess
-from .launch import ALTITUDE, LaunchResult, linear_tangent_optimum, solve_launch
-from .layout import X, Y, split
-from .problem import ApproachProblem
+from .approach.homotopy import solve_approach, straight_line_guess
+from .approach.layout import X, Y, split
+from .approach.problem import ApproachProblem
+from .direct.launch import ALTITUDE, LaunchResult, linear_tangent_optimum, solve_launch
 from .result import ApproachResult
 
 DPI = 130

@@ -9,6 +9,7 @@ and python-control's ``OptimalControlResult``. ``converged`` is true only for
 from __future__ import annotations
 
 import enum
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -41,9 +42,41 @@ STATUS_MESSAGES = {
 }
 
 
+class SingularSystemError(ArithmeticError):
+    """A linear system of the continuation could not be solved."""
+
+
 @dataclass
-class ApproachResult:
-    """Solution of the nondimensional approach problem (seed Eq. 19-25).
+class SolveResult:
+    """What every solver returns: whether it converged, why not, and the cost it reached.
+
+    Attributes
+    ----------
+    converged : bool
+        True only when ``status`` is :attr:`SolveStatus.SUCCESS`.
+    status : SolveStatus
+    message : str
+        ``STATUS_MESSAGES[status]``, or the reason in the solver's words.
+    cost : float
+        The objective at the returned iterate (NaN when there is none).
+    """
+
+    converged: bool
+    status: SolveStatus
+    message: str
+    cost: float
+
+    @staticmethod
+    def failure(status: SolveStatus, reason: str) -> dict[str, object]:
+        """The base fields of a result that reached no solution, for a solver's constructor: not converged,
+        ``status``, the message "<the status's>: <reason>", cost NaN."""
+        return {"converged": False, "status": status, "message": f"{STATUS_MESSAGES[status]}: {reason}",
+                "cost": math.nan}
+
+
+@dataclass
+class ApproachResult(SolveResult):
+    """Solution of the nondimensional approach problem (the paper's Eq. 19-25).
 
     All arrays have shape ``(nodes + 1,)`` and are nondimensional: lengths in units of
     the problem's reference length, ``kappa`` in 1/length, ``u`` in 1/length**2.
@@ -69,7 +102,7 @@ class ApproachResult:
         Least-squares solves of the costate estimate (seed Eq. 17): 1 on a cold start.
     fallback_solves : int
         Of ``linear_solves``, those that took the pivoted banded LU: refused by both faster
-        sweeps, shooting and the Riccati sweep (see :mod:`homotopy_core._linear`).
+        sweeps, shooting and the Riccati sweep (see :mod:`homotopy_core.approach._linear`).
     r, kappa, psi, x, y, u : ndarray, shape (nodes + 1,)
         Downrange, curvature, heading, position and curvature rate.
     lam : ndarray, shape (nodes + 1, 4)
@@ -81,10 +114,6 @@ class ApproachResult:
         alpha = 0, 1/steps, ..., 1 with the fixed steps; NaN rows after the last one.
     """
 
-    converged: bool
-    status: SolveStatus
-    message: str
-    cost: float
     residual_norm: float
     bc_error: np.ndarray
     linear_solves: int

@@ -9,7 +9,7 @@ one state in-process with the solver's full record.
 It answers: over the states the aircraft can be in, where does the guidance give a flyable plan,
 and is every plan it gives flyable? Every state is planned by exactly the node's code,
 :meth:`homotopy_guidance.planner.Planner.plan` (both turns, the state's bank and roll-rate limits);
-every OK plan is checked by :func:`homotopy_core.verify.verify_path` (an OK plan that fails it is a
+every OK plan is checked by :func:`homotopy_core.approach.verify.verify_path` (an OK plan that fails it is a
 *false OK*), and every state is labelled feasible / marginal / infeasible by a pluggable
 :class:`FeasibilityBound` chosen by name (``--bound``, registry :data:`BOUNDS`).
 
@@ -84,9 +84,9 @@ from typing import Any, NamedTuple, Protocol
 import numpy as np
 
 import homotopy_core as hc
-from homotopy_core import verify as hc_verify
-from homotopy_core.dubins import radius_for, shortest_length, shortest_path
-from homotopy_core.verify import Verification, verify_path
+from homotopy_core.approach import verify as hc_verify
+from homotopy_core.approach.dubins import radius_for, shortest_length, shortest_path
+from homotopy_core.approach.verify import Verification, verify_path
 
 from .air_path import MAX_WIND, air_runway
 from .config import GuidanceConfig

@@ -65,7 +65,7 @@ HEADER_BODY = """\
 threshold, heading, airspeed, bank and roll-rate limits, initial bank, downrange), where does the
 guidance give a flyable plan, and is every plan it gives flyable? Each sampled state is planned by
 the node's own code (`Planner.plan`, both turns, the state's limits, the downrange given); each OK
-plan is checked by the independent `homotopy_core.verify.verify_path` (an OK plan that fails it is
+plan is checked by the independent `homotopy_core.approach.verify.verify_path` (an OK plan that fails it is
 a *false OK*, and there must be none); each state is labelled by a feasibility bound (default
 `dubins`: D = the Dubins shortest path with the bank limit's turn radius; *feasible* when the
 downrange is at least max(1.15 D, D + 4 V max_bank / max_roll_rate + V |bank0| / max_roll_rate),
@@ -130,7 +130,7 @@ glide mode with its energy defaults (`Planner.plan(sample)`: the path ends on th
 {math.degrees(default("planning_margin")):g} deg, and spends the height above the arrival height
 less the reserve by the glide model E(phi) = E0 / (1 + f tan^2 phi), f =
 {default("induced_share"):g}). Each OK plan is checked by the independent
-`homotopy_core.verify.verify_path` with the glide check (the path must cost, by the glide model,
+`homotopy_core.approach.verify.verify_path` with the glide check (the path must cost, by the glide model,
 the height the state has to spend; an OK plan that fails is a *false OK*, and there must be none).
 Each state is labelled by the energy-aware bound (`energy`): L = E0 (z - arrival height -
 reserve) is the longest path the glide allows and D_E = final + the Dubins shortest path to the

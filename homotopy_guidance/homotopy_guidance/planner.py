@@ -90,7 +90,7 @@ class Plan:
     result: hc.ApproachResult | None = field(default=None, repr=False)
     """Nondimensional solution, kept for warm starts."""
     stage: str = ""
-    """The planning stage that solved it (homotopy_core.planning: with the limits inside or not)."""
+    """The planning stage that solved it (homotopy_core.approach.planning: with the limits inside or not)."""
     length: float = math.nan
     """Reference length (m) of ``result``."""
     source: str = "homotopy"
@@ -284,11 +284,11 @@ class Goal:
 class Planner:
     """Plans approaches and computes bank commands for one validated configuration.
 
-    A plan (:meth:`plan`) is the lowest-cost candidate of :func:`homotopy_core.planning.plan`
+    A plan (:meth:`plan`) is the lowest-cost candidate of :func:`homotopy_core.approach.planning.plan`
     (the bound D, the seed's homotopy on the turn branches and those with extra whole turns, the
     limits inside the optimisation from a flyable path) that passes the independent check
-    :func:`homotopy_core.verify.verify_path` on the published ENU arrays; if none does, the
-    geometric fallback (:func:`homotopy_core.geometric.flyable_path`, flagged
+    :func:`homotopy_core.approach.verify.verify_path` on the published ENU arrays; if none does, the
+    geometric fallback (:func:`homotopy_core.approach.geometric.flyable_path`, flagged
     ``source = "geometric"``) if it passes the same check. So an OK plan is always verified, and
     a state with a downrange below D is INFEASIBLE with D, at no solve.
 
@@ -559,7 +559,7 @@ class Planner:
         if self.wind != Wind():
             return None, solves  # the geometric path's length would move its target: the planner's path only
         lim, unit = problem.limits, self._unit(s)
-        length = hc.geometric.shortest_flyable_length(problem.x0, problem.y0, problem.psi0, problem.kappa0,
+        length = hc.approach.geometric.shortest_flyable_length(problem.x0, problem.y0, problem.psi0, problem.kappa0,
                                                       lim.kappa_max, lim.rate_max)
         if not length <= BEST_EFFORT_MAX * hc.shortest_length(problem.x0, problem.y0, problem.psi0, lim.radius):
             return None, solves  # NaN, inf, or a loop

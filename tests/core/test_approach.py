@@ -45,8 +45,8 @@ from homotopy_core import (
     straight_line_guess,
     turn_branches,
 )
-from homotopy_core.discretisation import residual
-from homotopy_core.layout import PSI, split
+from homotopy_core.approach.layout import PSI, split
+from homotopy_core.reference.discretisation import residual
 
 X0, Y0 = -1.0, -0.5
 PSI_RIGHT = 3.0 * math.pi / 4.0

@@ -15,9 +15,9 @@ import pytest
 from matplotlib.image import imread
 
 import homotopy_core
+from homotopy_core.approach.problem import MIN_NODES
 from homotopy_core.cli import _angle, approach_figure, approach_plans, join_negative_values, main, parse_args
-from homotopy_core.launch import linear_tangent_optimum
-from homotopy_core.problem import MIN_NODES
+from homotopy_core.direct.launch import linear_tangent_optimum
 
 SEED_FIG1 = ["approach", "--units", "nondimensional", "--x0", "-1", "--y0", "-0.5", "--psi0", "3pi/4", "--rf", "2"]
 """The paper's Fig. 1 case, nondimensional."""

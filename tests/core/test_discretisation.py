@@ -20,16 +20,28 @@ import numpy as np
 import pytest
 import scipy.sparse.linalg as spla
 
-from homotopy_core import _kernels, _limits, _linear
-from homotopy_core.costate import costate_columns, estimate_costates
-from homotopy_core.discretisation import StructuredSolver, jacobian, residual, trapezoid_weights
-from homotopy_core.homotopy import SingularSystemError
-from homotopy_core.layout import KAPPA, LAM1, LAM2, N_GLOBAL, NODE_VARS, PSI, X, Y, n_equations, n_unknowns, split
-from homotopy_core.problem import ApproachProblem
+from homotopy_core.approach import _kernels, _limits, _linear
+from homotopy_core.approach.costate import costate_columns, estimate_costates
+from homotopy_core.approach.layout import (
+    KAPPA,
+    LAM1,
+    LAM2,
+    N_GLOBAL,
+    NODE_VARS,
+    PSI,
+    X,
+    Y,
+    n_equations,
+    n_unknowns,
+    split,
+)
+from homotopy_core.approach.problem import ApproachProblem
+from homotopy_core.reference.discretisation import StructuredSolver, jacobian, residual, trapezoid_weights
+from homotopy_core.result import SingularSystemError
 
 NODES = (4, 7, 25, 100)
 CON = np.array([6.0, 0.5, 3.0, 8.0])
-"""Limits inside the conditions (homotopy_core._limits): |kappa| < 6 by a barrier of weight 0.5,
+"""Limits inside the conditions (homotopy_core.approach._limits): |kappa| < 6 by a barrier of weight 0.5,
 the input saturated at 3 (the random points' kappa ~ N(0, 2) are clipped inside)."""
 CONS = {"no limits": None, "limits": CON}
 

@@ -1,4 +1,4 @@
-"""The Dubins bound D (homotopy_core.dubins): exact, a lower bound, cheap.
+"""The Dubins bound D (homotopy_core.approach.dubins): exact, a lower bound, cheap.
 
 Independent checks: a second implementation from tangent points of the circles (not the
 Shkel & Lumelsky formulas the module uses), the returned word integrated piece by piece,
@@ -14,7 +14,7 @@ import time
 import numpy as np
 import pytest
 
-from homotopy_core.dubins import WORDS, radius_for, shortest_length, shortest_path
+from homotopy_core.approach.dubins import WORDS, radius_for, shortest_length, shortest_path
 from homotopy_core.scaling import STANDARD_GRAVITY
 
 SEED = 20240611

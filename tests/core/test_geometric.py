@@ -1,6 +1,6 @@
-"""The geometric fallback (homotopy_core.geometric): verified, flyable, exactly L long.
+"""The geometric fallback (homotopy_core.approach.geometric): verified, flyable, exactly L long.
 
-Every path built must pass homotopy_core.verify (no false OK), over a seeded envelope of
+Every path built must pass homotopy_core.approach.verify (no false OK), over a seeded envelope of
 2000 states and hand-picked ones; where nothing is built the state must be one the module
 documents as possibly having no path (within 4 turn radii of the threshold). The search is
 bounded (two vectorised scans, ROOT_BUDGET root searches), the vectorised scan agrees with
@@ -19,11 +19,11 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from homotopy_core import geometric
-from homotopy_core.dubins import radius_for, shortest_length
-from homotopy_core.geometric import GeometricPath, flyable_path, shortest_flyable_length
+from homotopy_core.approach import geometric
+from homotopy_core.approach.dubins import radius_for, shortest_length
+from homotopy_core.approach.geometric import GeometricPath, flyable_path, shortest_flyable_length
+from homotopy_core.approach.verify import verify_path
 from homotopy_core.scaling import STANDARD_GRAVITY
-from homotopy_core.verify import verify_path
 
 G = STANDARD_GRAVITY
 MAX_BANK = math.radians(30.0)

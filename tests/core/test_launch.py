@@ -19,13 +19,13 @@ import scipy.integrate
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
-from homotopy_core.direct import FOLD_GAP_TOL, DirectOptions, solve_direct
-from homotopy_core.launch import (
+from homotopy_core.direct.launch import (
     ALTITUDE,
     LaunchTranscription,
     linear_tangent_optimum,
     solve_launch,
 )
+from homotopy_core.direct.method import FOLD_GAP_TOL, DirectOptions, solve_direct
 from homotopy_core.result import SolveStatus
 
 FD_STEP = 1e-7

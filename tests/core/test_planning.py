@@ -1,4 +1,4 @@
-"""Planning within the limits (homotopy_core.planning): the bound D, the stages, the bounded work.
+"""Planning within the limits (homotopy_core.approach.planning): the bound D, the stages, the bounded work.
 
 States are in metres in the runway frame (threshold at the origin, landing along +x), bank
 limit 30 deg, roll-rate limit 20 deg/s, made nondimensional as the planner does (length unit
@@ -16,7 +16,7 @@ import pytest
 
 import homotopy_core as hc
 from homotopy_core.approach import solve_bound
-from homotopy_core.planning import (
+from homotopy_core.approach.planning import (
     BOUND_MARGIN,
     HOMOTOPY,
     LIMITS_INSIDE,

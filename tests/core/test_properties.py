@@ -24,8 +24,8 @@ from homotopy_core import (
     linear_solve_count,
     solve_approach,
 )
-from homotopy_core.discretisation import residual
-from homotopy_core.layout import KAPPA, LAM1, LAM2, PSI, X, Y, n_unknowns, split
+from homotopy_core.approach.layout import KAPPA, LAM1, LAM2, PSI, X, Y, n_unknowns, split
+from homotopy_core.reference.discretisation import residual
 
 BOUND = linear_solve_count()  # 86 with the defaults: 80 RK4 solves, at most 6 Newton
 BC_TOL = 1e-8

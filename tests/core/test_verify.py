@@ -1,7 +1,7 @@
-"""The independent plan check (homotopy_core.verify): accepts exact paths, rejects corrupted ones.
+"""The independent plan check (homotopy_core.approach.verify): accepts exact paths, rejects corrupted ones.
 
 The reference path is a clothoid-arc-clothoid left turn and a straight, integrated here with
-scipy's DOP853 (not with the Fresnel integrals of homotopy_core.geometric) and sampled at
+scipy's DOP853 (not with the Fresnel integrals of homotopy_core.approach.geometric) and sampled at
 201 points; each corruption breaks one check and must be reported with its number. The
 heading change must be np.unwrap's to the bit, and a call must stay cheap (run with ``-s``
 for the cost).
@@ -16,8 +16,8 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
+from homotopy_core.approach.verify import HEADING_INTEGRAL_TOL, Verification, verify_path
 from homotopy_core.scaling import STANDARD_GRAVITY
-from homotopy_core.verify import HEADING_INTEGRAL_TOL, Verification, verify_path
 
 G = STANDARD_GRAVITY
 V = 60.0

@@ -2,7 +2,7 @@
 promises on the public :meth:`Planner.plan`.
 
 - A replan continues the plan in force on the branch within pi of the heading the re-gridded
-  plan starts with (homotopy_core.planning; the core's own tests cover a warm start that fails).
+  plan starts with (homotopy_core.approach.planning; the core's own tests cover a warm start that fails).
 - Properties over the envelope of the constrained-planning issue (hypothesis): an OK plan is
   verified (homotopy_core.verify_path on the published arrays); a plan never uses more linear
   solves than its bound; a state below the bound D is INFEASIBLE with D, and no solve forced

@@ -2,7 +2,7 @@
 
 The whole bounded-cost homotopy (seed Eq. 15: RK4 over alpha, then Newton until the
 tolerance) runs in one compiled call, :func:`homotopy`, so no Python runs between its at most
-4 * steps + newton_steps linear solves (:func:`homotopy_core._linear.linear_solve`; with a
+4 * steps + newton_steps linear solves (:func:`homotopy_core.approach._linear.linear_solve`; with a
 bank barrier, 4 * step_budget + newton_steps). Compilation happens once per
 machine (``cache=True``); :func:`homotopy_core.warm_up` triggers it before the first real
 solve. The kernels release the GIL (``nogil=True``), so a planning thread does not hold up
@@ -33,9 +33,9 @@ STEPS, NEWTON, BUDGET = 0, 1, 2
 
 @numba.njit(cache=True, nogil=True)
 def residual(z, bc, h, con, f) -> None:  # noqa: ANN001 (numba signature)
-    """f(z) of :func:`homotopy_core.discretisation.residual`, compiled, into ``f``.
+    """f(z) of :func:`homotopy_core.reference.discretisation.residual`, compiled, into ``f``.
 
-    ``bc`` = (kappa0, psi0, x0, y0), shape (4,); ``con`` the limits (homotopy_core._limits);
+    ``bc`` = (kappa0, psi0, x0, y0), shape (4,); ``con`` the limits (homotopy_core.approach._limits);
     z shape (6 (N + 1) + 2,), f (6 N + 8,). NaN rows where a curvature leaves the barrier.
     """
     n = (z.shape[0] - N_GLOBAL) // NODE_VARS - 1
@@ -139,7 +139,7 @@ def costate_least_squares(psi, kappa, h, ab, rhs, piv, out) -> int:  # noqa: ANN
     Returns
     -------
     int
-        SOLVED, SINGULAR_BAND or SINGULAR_SCHUR (see :mod:`homotopy_core._linear`).
+        SOLVED, SINGULAR_BAND or SINGULAR_SCHUR (see :mod:`homotopy_core.approach._linear`).
     """
     n = psi.shape[0] - 1
     ab[:, :] = 0.0
@@ -199,7 +199,7 @@ def costate_least_squares(psi, kappa, h, ab, rhs, piv, out) -> int:  # noqa: ANN
 def homotopy(z, bc, h, con, ctl, tol, history) -> tuple:  # noqa: ANN001
     """The seed's Eq. 15 by RK4, dz/dalpha = J(z)^-1 (-f(z0)), then Newton until ``tol``, in place.
 
-    The same scheme as :func:`homotopy_core.homotopy.rk4_step`, specialised to the approach
+    The same scheme as :func:`homotopy_core.direct.method.rk4_step`, specialised to the approach
     Jacobian. Without limits J depends on z only through psi, lam3 and lam4, so the RK4 stage
     points are formed for those alone; with limits also kappa and lam1 (the nodes'
     coefficients). Without a bank barrier the RK4 steps are the seed's fixed ones. With one a
@@ -215,7 +215,7 @@ def homotopy(z, bc, h, con, ctl, tol, history) -> tuple:  # noqa: ANN001
         Initial boundary values (kappa0, psi0, x0, y0).
     h : float
     con : ndarray, shape (4,)
-        The limits (homotopy_core._limits).
+        The limits (homotopy_core.approach._limits).
     ctl : ndarray of int, shape (3,)
         RK4 steps (0: Newton only), Newton budget, RK4 step budget (used with a barrier).
     tol : float

@@ -1,4 +1,4 @@
-"""Compiled pieces of the limits inside the necessary conditions (see :mod:`homotopy_core.limits`).
+"""Compiled pieces of the limits inside the necessary conditions (see :mod:`homotopy_core.approach.limits`).
 
 ``con`` = (K, mu, S, m), a float array of shape (4,) that every kernel takes:
 
@@ -46,7 +46,7 @@ def barrier(kappa: float, con: np.ndarray) -> tuple:
 
 @numba.njit(cache=True, nogil=True)
 def fill_coefficients(kappa: np.ndarray, lam1: np.ndarray, con: np.ndarray, coef: np.ndarray) -> None:
-    """coef[:, j] = (du/dlam1, -mu B''(kappa)) at every node (see homotopy_core._linear)."""
+    """coef[:, j] = (du/dlam1, -mu B''(kappa)) at every node (see homotopy_core.approach._linear)."""
     for j in range(kappa.shape[0]):
         coef[0, j] = saturated(lam1[j], con)[1]
         coef[1, j] = -barrier(kappa[j], con)[1]

@@ -9,7 +9,7 @@ trapezoidal rows of interval k tie neighbouring nodes::
 
 with M the linearised right-hand side (kappa' = a lam1, psi' = kappa, lam1' = b kappa - lam2,
 lam2' = c psi + (sin psi, -cos psi) g, c = lam3 cos psi + lam4 sin psi). Without limits
-a = -1 and b = 0 (u = -lam1); the limits (:mod:`homotopy_core.limits`) make a = du/dlam1 of the
+a = -1 and b = 0 (u = -lam1); the limits (:mod:`homotopy_core.approach.limits`) make a = du/dlam1 of the
 saturated input and b = -B''(kappa) of the bank barrier, per node: the node's
 coefficients ``coef[:, k] = (a_k, b_k)``. M is still sparse enough that B_k is inverted in
 closed form: about 20 flops and one division by

@@ -10,7 +10,7 @@ Lambda makes f vanish for arbitrary X; we take the least-squares Lambda
 (The seed prints the minimum-norm formula -P^T (P P^T)^-1 q, which applies to the
 transposed shape; with P tall, the least-squares form is the one that exists.) P^T P is
 banded apart from the two constant-costate columns, so the normal equations are formed
-and solved in O(N) by :func:`homotopy_core._kernels.estimate_costates`. The
+and solved in O(N) by :func:`homotopy_core.approach._kernels.estimate_costates`. The
 sparse Jacobian form above is kept as the reference the tests compare against.
 """
 
@@ -18,8 +18,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..result import SingularSystemError
 from . import _kernels
-from .homotopy import SingularSystemError
 from .layout import LAM1, LAM2, N_GLOBAL, NODE_VARS
 from .problem import ApproachProblem
 

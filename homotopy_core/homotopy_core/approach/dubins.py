@@ -28,7 +28,7 @@ from __future__ import annotations
 import math
 from typing import NamedTuple
 
-from .scaling import STANDARD_GRAVITY
+from ..scaling import STANDARD_GRAVITY
 
 TWO_PI = 2.0 * math.pi
 

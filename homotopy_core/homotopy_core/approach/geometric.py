@@ -114,7 +114,7 @@ known from its deflections, so the filter costs nothing.
 Sampling and turn sizes
 -----------------------
 The path is sampled at ``nodes + 1`` points uniform in s (spacing h = L / nodes). The
-published samples must pass :mod:`homotopy_core.verify`, whose trapezoid integral of kappa
+published samples must pass :mod:`homotopy_core.approach.verify`, whose trapezoid integral of kappa
 over s must match the heading change within 0.01 rad: a kink of kappa at a fraction t of
 an interval spoils it by |jump of u| t (1 - t) h**2 / 2. Every clothoid of a regular turn,
 of the roll-out and of a continued turn is therefore made a whole number of samples long

@@ -23,13 +23,13 @@ from typing import NamedTuple
 
 import numpy as np
 
+from ..result import STATUS_MESSAGES, ApproachResult, SolveResult, SolveStatus
 from . import _kernels
 from ._linear import SINGULAR_BAND, SINGULAR_SCHUR, SOLVED
-from .homotopy import RK4_STAGES, HomotopyOptions
 from .layout import KAPPA, LAM1, LAM2, PSI, X, Y, n_unknowns, split
 from .limits import BarrierOptions, constraint_array
+from .options import RK4_STAGES, HomotopyOptions
 from .problem import ApproachProblem
-from .result import STATUS_MESSAGES, ApproachResult, SolveStatus
 
 TWO_PI = 2.0 * math.pi
 HEADING_BUMP = 0.3
@@ -206,10 +206,7 @@ def _failed(problem: ApproachProblem, status: SolveStatus, reason: str, bound: i
     n = problem.nodes if isinstance(problem.nodes, int) and problem.nodes > 0 else 1
     nan = np.full(n + 1, np.nan)
     return ApproachResult(
-        converged=False,
-        status=status,
-        message=f"{STATUS_MESSAGES[status]}: {reason}",
-        cost=math.nan,
+        **SolveResult.failure(status, reason),
         residual_norm=math.inf,
         bc_error=np.full(8, np.nan),
         linear_solves=0,
@@ -259,7 +256,7 @@ def solve(
         Keep the path at every accepted RK4 step in ``result.history``.
     barrier : BarrierOptions, optional
         Put ``problem.limits`` inside the necessary conditions (see
-        :mod:`homotopy_core.limits`); default: the seed's conditions without limits.
+        :mod:`homotopy_core.approach.limits`); default: the seed's conditions without limits.
 
     Returns
     -------

@@ -16,7 +16,7 @@ constrained planning): the bank limit becomes a logarithmic barrier in the Lagra
 saturation of the input that minimises the Hamiltonian, ``u = -lam1 / (1 + (lam1/S)**m)**(1/m)``
 with m = 8, which keeps ``|u| < S`` (a sufficient bound: 1 + tan**2 >= 1). Both are terms of the
 Hamiltonian, so the banded structure and the compiled kernels stay
-(:mod:`homotopy_core._limits`, :mod:`homotopy_core._linear`). The barrier's weight is scaled
+(:mod:`homotopy_core.approach._limits`, :mod:`homotopy_core.approach._linear`). The barrier's weight is scaled
 to the problem: ``mu = weight K S / rF`` (the cost of rolling once to the bank limit at the
 roll-rate limit is K S / 2), then reduced by ``reduction_factor`` a few times with Newton
 steps (the barrier's central path), so that the optimum approaches the constrained one.
@@ -30,8 +30,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..scaling import STANDARD_GRAVITY
 from ._limits import EXPONENT, K_MAX, MU, S_MAX, unconstrained
-from .scaling import STANDARD_GRAVITY
 
 
 @dataclass(frozen=True)

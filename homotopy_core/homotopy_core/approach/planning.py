@@ -4,7 +4,7 @@ A plan is the lowest-cost path within the bank and roll-rate limits among those 
 finds. :func:`plan` tries, in a fixed order, and stops once a stage gave a path within the
 limits:
 
-1. **The bound D.** The Dubins length with the limits' turn radius (:mod:`homotopy_core.dubins`)
+1. **The bound D.** The Dubins length with the limits' turn radius (:mod:`homotopy_core.approach.dubins`)
    is a lower bound on the length of every flyable path: a downrange below it is INFEASIBLE
    at once, with D, and costs no solve.
 2. **The seed's homotopy** on the two turn branches of the heading (psi0 in [0, 2 pi), a right
@@ -18,9 +18,9 @@ limits:
    inside for it; the other branches are then solved from the straight line, in the order of
    :func:`cost_lower_bound`, and a branch whose bound is above the cost of a path found within
    the limits is not solved (it cannot be cheaper).
-3. **The limits inside the optimisation** (:mod:`homotopy_core.limits`: a bank barrier and a
+3. **The limits inside the optimisation** (:mod:`homotopy_core.approach.limits`: a bank barrier and a
    saturated input), from a flyable path: the geometric path of the downrange
-   (:func:`homotopy_core.geometric.flyable_path`, built a little inside the limits, so that it
+   (:func:`homotopy_core.approach.geometric.flyable_path`, built a little inside the limits, so that it
    is inside the barrier's domain) as the start of one solve with the limits inside. Where the
    seed's optimum exceeds the limits, the straight line is far from every flyable path; from a
    flyable one the homotopy finds the constrained optimum nearby. (Measured over the envelope:
@@ -45,20 +45,20 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .approach import TWO_PI, guess_heading, solve, solve_bound, turn_branches
+from ..result import ApproachResult, SingularSystemError, SolveStatus
 from .costate import estimate_costates
 from .dubins import shortest_length
 from .geometric import GeometricPath, flyable_path
-from .homotopy import HomotopyOptions, SingularSystemError
+from .homotopy import TWO_PI, guess_heading, solve, solve_bound, turn_branches
 from .layout import KAPPA, PSI, X, Y, n_unknowns, split
 from .limits import BarrierOptions
+from .options import HomotopyOptions
 from .problem import ApproachProblem
-from .result import ApproachResult, SolveStatus
 
 TURNS = ("auto", "left", "right")
 """Which turn directions a plan may take (the node's ``turn`` parameter)."""
 GEOMETRIC_TURN = {"auto": 0, "left": 1, "right": -1}
-""":func:`homotopy_core.geometric.flyable_path`'s ``turn`` for each of :data:`TURNS`."""
+""":func:`homotopy_core.approach.geometric.flyable_path`'s ``turn`` for each of :data:`TURNS`."""
 HOMOTOPY, LIMITS_INSIDE = "homotopy", "limits inside"
 """The stages of a candidate (module docstring: 2, 3)."""
 EXTRA_TURNS = 2

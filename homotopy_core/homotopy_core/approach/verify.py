@@ -39,7 +39,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .scaling import STANDARD_GRAVITY
+from ..scaling import STANDARD_GRAVITY
 
 TWO_PI = 2.0 * math.pi
 

@@ -24,9 +24,9 @@ import numpy as np
 import scipy.optimize
 import scipy.sparse
 
-from .direct import DirectOptions, DirectResult, solve_direct
-from .homotopy import _whole
-from .result import SolveStatus
+from ..result import SolveResult, SolveStatus
+from ..validation import whole_number
+from .method import DirectOptions, DirectResult, solve_direct
 
 NODE_SIZE = 5
 """Unknowns per node: x, y, vx, vy, theta."""
@@ -146,19 +146,14 @@ def _jacobian_pattern(nodes: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 
 
 @dataclass
-class LaunchResult:
-    """Solution of the launch problem by the direct homotopy (OptimizeResult style).
+class LaunchResult(SolveResult):
+    """Solution of the launch problem by the direct homotopy (OptimizeResult style; ``cost``: vx(1) of the
+    returned trajectory, the other base fields: :class:`SolveResult`).
 
     Arrays over time have shape ``(nodes + 1,)``, nondimensional.
 
     Attributes
     ----------
-    converged : bool
-        True only when ``status`` is :attr:`SolveStatus.SUCCESS`.
-    status : SolveStatus
-    message : str
-    cost : float
-        vx(1) of the returned trajectory.
     cost_on_path : float
         J on the STEP-2 path at ``alpha``: ``j1_step1 + (j1_step2 - j1_step1) * alpha``.
     alpha : float
@@ -177,10 +172,6 @@ class LaunchResult:
         STEP-2 rows ``(alpha, log det(A A^T), sigma_min(A))`` (``record=True``).
     """
 
-    converged: bool
-    status: SolveStatus
-    message: str
-    cost: float
     cost_on_path: float
     alpha: float
     constraint_norm: float
@@ -271,7 +262,7 @@ def solve_launch(
     """
     try:
         options = DirectOptions(step1_steps=step1_steps, dalpha=dalpha, corrector_steps=corrector_steps)
-        transcription = LaunchTranscription(nodes=_whole(nodes, "nodes", 1), altitude=float(altitude))
+        transcription = LaunchTranscription(nodes=whole_number(nodes, "nodes", 1), altitude=float(altitude))
         if not 0.0 <= altitude < 0.5:
             raise ValueError(f"altitude must be in [0, 0.5), got {altitude!r}")
     except (TypeError, ValueError) as exc:
@@ -285,10 +276,7 @@ def _invalid_launch(message: str) -> LaunchResult:
     """LaunchResult for options that cannot be solved."""
     empty = np.empty(0)
     return LaunchResult(
-        converged=False,
-        status=SolveStatus.INVALID_INPUT,
-        message=f"invalid problem data: {message}",
-        cost=math.nan,
+        **SolveResult.failure(SolveStatus.INVALID_INPUT, message),
         cost_on_path=math.nan,
         alpha=0.0,
         constraint_norm=math.nan,

@@ -29,6 +29,7 @@ from __future__ import annotations
 
 import math
 import numbers
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Protocol
 
@@ -36,8 +37,8 @@ import numpy as np
 import scipy.linalg
 import scipy.sparse
 
-from .homotopy import RK4_STAGES, SingularSystemError, _whole, rk4_step
-from .result import STATUS_MESSAGES, SolveStatus
+from ..result import SingularSystemError, SolveResult, SolveStatus
+from ..validation import whole_number
 
 INVERSE_ITERATIONS = 3
 """Inverse-iteration sweeps (on the Cholesky factor) for the smallest eigenvalue of A A^T."""
@@ -90,6 +91,34 @@ class DirectProblem(Protocol):
         ...
 
 
+RK4_STAGES = 4
+"""Linear solves (factorizations) of one :func:`rk4_step` (one per stage)."""
+
+Rhs = Callable[[np.ndarray, float], np.ndarray]
+
+
+def rk4_step(rhs: Rhs, z: np.ndarray, alpha: float, dalpha: float) -> np.ndarray:
+    """One classical RK4 step of ``dz/dalpha = rhs(z, alpha)``.
+
+    Parameters
+    ----------
+    rhs : callable
+        ``rhs(z, alpha) -> dz``, arrays of shape (n,). May raise
+        :class:`~homotopy_core.result.SingularSystemError`.
+    z : ndarray, shape (n,)
+    alpha, dalpha : float
+
+    Returns
+    -------
+    ndarray, shape (n,)
+    """
+    k1 = rhs(z, alpha)
+    k2 = rhs(z + 0.5 * dalpha * k1, alpha + 0.5 * dalpha)
+    k3 = rhs(z + 0.5 * dalpha * k2, alpha + 0.5 * dalpha)
+    k4 = rhs(z + dalpha * k3, alpha + dalpha)
+    return z + (dalpha / 6.0) * (k1 + 2.0 * (k2 + k3) + k4)
+
+
 @dataclass(frozen=True)
 class DirectOptions:
     """Method options of the direct homotopy, separate from the problem.
@@ -119,9 +148,9 @@ class DirectOptions:
 
     def __post_init__(self) -> None:
         """Validate (ValueError), as HomotopyOptions does."""
-        _whole(self.step1_steps, "step1_steps", 1)
-        _whole(self.approach_steps, "approach_steps", 0)
-        _whole(self.corrector_steps, "corrector_steps", 0)
+        whole_number(self.step1_steps, "step1_steps", 1)
+        whole_number(self.approach_steps, "approach_steps", 0)
+        whole_number(self.corrector_steps, "corrector_steps", 0)
         if not (isinstance(self.dalpha, numbers.Real) and math.isfinite(self.dalpha) and 0.0 < self.dalpha <= 1.0):
             raise ValueError(f"dalpha must be in (0, 1], got {self.dalpha!r}")
 
@@ -147,22 +176,16 @@ class DirectOptions:
 
 
 @dataclass
-class DirectResult:
-    """Outcome of the two-step direct homotopy.
+class DirectResult(SolveResult):
+    """Outcome of the two-step direct homotopy (``cost``: J(eta); the other base fields: :class:`SolveResult`).
 
     Attributes
     ----------
-    converged : bool
-        True only when ``status`` is :attr:`SolveStatus.SUCCESS`.
-    status : SolveStatus
-    message : str
     eta : ndarray, shape (n,)
         The optimum (extrapolated to the singular alpha and projected on phi_D = 0), or
         the last iterate when the solve failed.
     alpha : float
         Extrapolated singular alpha of STEP-2, or the alpha where the solve stopped.
-    cost : float
-        J(eta).
     cost_on_path : float
         J along the STEP-2 path at ``alpha``: ``J(eta1) + (J1_step2 - J(eta1)) * alpha``
         (Eq. 29), ``J1_step1 + (J1_step2 - J1_step1) * alpha`` once STEP-1 is corrected.
@@ -178,12 +201,8 @@ class DirectResult:
         eta after every RK4 step, when recorded (``step1_history[0]`` is eta0).
     """
 
-    converged: bool
-    status: SolveStatus
-    message: str
     eta: np.ndarray
     alpha: float
-    cost: float
     cost_on_path: float
     constraint_norm: float
     linear_solves: int
@@ -445,12 +464,9 @@ def _invalid_input(problem: DirectProblem, eta0: np.ndarray, j1_step1: float, j1
 def _failure(status: SolveStatus, message: str, eta: np.ndarray, alpha: float, counter: _Counter) -> DirectResult:
     """Result of a solve that did not reach the optimum."""
     return DirectResult(
-        converged=False,
-        status=status,
-        message=f"{STATUS_MESSAGES[status]}: {message}",
+        **SolveResult.failure(status, message),
         eta=eta,
         alpha=alpha,
-        cost=math.nan,
         cost_on_path=math.nan,
         constraint_norm=math.nan,
         linear_solves=counter.factorizations,

@@ -5,8 +5,8 @@ optimality (Eq. 27) ``u = -lam1``; costates (Eq. 11)::
 
     d lam1/dr = -lam2,   d lam2/dr = lam3 sin psi - lam4 cos psi,   d lam3/dr = d lam4/dr = 0.
 
-With the limits inside (:mod:`homotopy_core.limits`, the array ``con`` of
-:mod:`homotopy_core._limits`), ``u`` is the saturated input U(lam1) and the bank barrier adds
+With the limits inside (:mod:`homotopy_core.approach.limits`, the array ``con`` of
+:mod:`homotopy_core.approach._limits`), ``u`` is the saturated input U(lam1) and the bank barrier adds
 ``-mu B'(kappa)`` to d lam1/dr; the Jacobian gains dU/dlam1 (for the -1) and -mu B''(kappa)
 entries, on the same pattern plus one entry per node.
 
@@ -39,10 +39,10 @@ banded system of 4 (N + 1) unknowns (kappa, psi, lam1, lam2) with lower and uppe
 bandwidth 3, bordered by the two constant costates and the two quadrature rows. It is
 solved by two-sided shooting (a sweep from each end, a 6 x 6 system in the middle); when
 shooting would lose accuracy, by a Riccati sweep, and when that refuses, by the pivoted
-banded LU: :mod:`homotopy_core._linear`.
+banded LU: :mod:`homotopy_core.approach._linear`.
 
 :func:`residual` and :func:`jacobian` here are the readable numpy references; the solve
-itself runs the compiled residual of :mod:`homotopy_core._kernels`, which the tests
+itself runs the compiled residual of :mod:`homotopy_core.approach._kernels`, which the tests
 compare with this one.
 """
 
@@ -51,11 +51,11 @@ from __future__ import annotations
 import numpy as np
 import scipy.sparse as sp
 
-from . import _linear
-from ._limits import EXPONENT, K_MAX, MU, S_MAX, fill_coefficients, unconstrained
-from .homotopy import SingularSystemError
-from .layout import KAPPA, LAM1, LAM2, N_BC, NODE_VARS, PSI, X, Y, n_equations, n_unknowns, split
-from .problem import ApproachProblem
+from ..approach import _linear
+from ..approach._limits import EXPONENT, K_MAX, MU, S_MAX, fill_coefficients, unconstrained
+from ..approach.layout import KAPPA, LAM1, LAM2, N_BC, NODE_VARS, PSI, X, Y, n_equations, n_unknowns, split
+from ..approach.problem import ApproachProblem
+from ..result import SingularSystemError
 
 
 def trapezoid_weights(nodes: int, h: float) -> np.ndarray:
@@ -91,7 +91,7 @@ def residual(z: np.ndarray, problem: ApproachProblem, con: np.ndarray | None = N
     z : ndarray, shape (6 (N + 1) + 2,)
     problem : ApproachProblem
     con : ndarray, shape (4,), optional
-        The limits inside (homotopy_core._limits); default none.
+        The limits inside (homotopy_core.approach._limits); default none.
 
     Returns
     -------
@@ -169,7 +169,7 @@ class StructuredSolver:
     """Solves ``J(z) dz = b`` for the approach Jacobian in O(N), one system at a time.
 
     Owns the work arrays (no allocation per solve). Each solve is one call of
-    :func:`homotopy_core._linear.linear_solve`: two-sided shooting, or the pivoted banded
+    :func:`homotopy_core.approach._linear.linear_solve`: two-sided shooting, or the pivoted banded
     LU when shooting would lose accuracy. See the module docstring for the elimination.
     """
 
