@@ -21,6 +21,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from envelope_helpers import envelope_state
 
 from homotopy_guidance import envelope
 from homotopy_guidance.envelope import (
@@ -183,17 +184,6 @@ def test_a_state_depends_on_the_seed_and_its_id_only() -> None:
 
 
 # ------------------------------------------------------------------------------ verification
-def _state(bearing_deg: float, heading_deg: float, distance: float, ratio: float, bank_fraction: float = 0.0,
-           airspeed: float = 50.0, wind: tuple[float, float] = (0.0, 0.0)) -> EnvelopeState:
-    """A state; ``wind``: (speed m/s, direction it blows toward, deg from the landing course)."""
-    values = {"distance": distance, "bearing": math.radians(bearing_deg), "heading": math.radians(heading_deg),
-              "airspeed": airspeed, "max_bank": math.radians(30.0), "max_roll_rate": math.radians(20.0),
-              "initial_bank_fraction": bank_fraction, "downrange_ratio": ratio,
-              "wind_speed": wind[0], "wind_direction": math.radians(wind[1])}
-    assert set(values) == {d.name for d in DIMENSIONS}
-    return EnvelopeState(0, values)
-
-
 def _corrupt(plan, name: str, index: int, change) -> object:
     values = getattr(plan, name).copy()
     values[index] = change(values[index])
@@ -201,7 +191,7 @@ def _corrupt(plan, name: str, index: int, change) -> object:
 
 
 def test_the_tools_verification_rejects_corrupted_plans() -> None:
-    state = _state(150.0, 30.0, 5000.0, 2.0)
+    state = envelope_state(5000.0, 2.0, bearing_deg=150.0, heading_deg=30.0)
     plan, record = plan_state(state)
     assert plan.ok and record["verified"] is True and record["failures"] == []
     top = int(np.argmax(np.abs(plan.bank_angle)))
@@ -221,7 +211,7 @@ def test_the_tools_verification_rejects_corrupted_plans() -> None:
 
 
 def test_in_a_wind_the_air_path_is_verified_to_the_moving_target_and_the_ground_path_to_the_threshold() -> None:
-    state = _state(150.0, 30.0, 5000.0, 2.0, wind=(15.0, 60.0))
+    state = envelope_state(5000.0, 2.0, bearing_deg=150.0, heading_deg=30.0, wind=(15.0, 60.0))
     plan, record = plan_state(state)
     assert plan.ok and record["verified"] is True and record["failures"] == []
     assert plan.wind == pytest.approx((state.wind.east, state.wind.north))
@@ -241,7 +231,8 @@ def test_in_a_wind_the_air_path_is_verified_to_the_moving_target_and_the_ground_
 
 
 def test_a_state_recorded_before_the_wind_dimensions_is_in_still_air() -> None:
-    values = {k: v for k, v in _state(150.0, 30.0, 5000.0, 2.0).values.items() if not k.startswith("wind")}
+    recorded = envelope_state(5000.0, 2.0, bearing_deg=150.0, heading_deg=30.0)
+    values = {k: v for k, v in recorded.values.items() if not k.startswith("wind")}
     state = EnvelopeState.from_json({"id": 3, **values})
     assert state.wind == envelope.Wind() and state.values["wind_speed"] == 0.0
 
@@ -249,16 +240,16 @@ def test_a_state_recorded_before_the_wind_dimensions_is_in_still_air() -> None:
 # ------------------------------------------------------------------------------ feasibility bounds
 def test_the_dubins_bound_labels_known_states() -> None:
     bound = envelope.bound_named("dubins")
-    straight_in = bound.label(_state(180.0, 0.0, 5000.0, 2.0))
+    straight_in = bound.label(envelope_state(5000.0, 2.0))
     assert straight_in.label is Label.FEASIBLE and straight_in.shortest == pytest.approx(5000.0)
     # V 50 m/s: required = max(1.15 D, D + 4 V max_bank / max_roll_rate) = max(5750, 5300)
     assert straight_in.required == pytest.approx(5750.0)
-    assert bound.label(_state(180.0, 0.0, 5000.0, 1.1)).label is Label.MARGINAL
-    assert bound.label(_state(180.0, 0.0, 5000.0, 0.95)).label is Label.INFEASIBLE
-    away = bound.label(_state(180.0, 180.0, 5000.0, 1.1))  # flying away: a 180 deg turn first
+    assert bound.label(envelope_state(5000.0, 1.1)).label is Label.MARGINAL
+    assert bound.label(envelope_state(5000.0, 0.95)).label is Label.INFEASIBLE
+    away = bound.label(envelope_state(5000.0, 1.1, heading_deg=180.0))  # flying away: a 180 deg turn first
     assert away.label is Label.INFEASIBLE and away.shortest > 5500.0
     # close in, the roll-ins dominate: D + 4 V max_bank / max_roll_rate + V |bank0| / max_roll_rate
-    banked = bound.label(_state(180.0, 0.0, 1000.0, 1.5, bank_fraction=0.5, airspeed=80.0))
+    banked = bound.label(envelope_state(1000.0, 1.5, bank_fraction=0.5, airspeed=80.0))
     assert banked.required == pytest.approx(1000.0 + 80.0 * (4.0 * 1.5 + 0.75))
     assert banked.label is Label.MARGINAL
 
@@ -268,15 +259,15 @@ def test_the_dubins_bound_in_a_headwind_is_to_the_moving_target() -> None:
     # straight in 5 km at V 50 m/s into a 10 m/s headwind: the air path of L m ends where the air mass has
     # the threshold after L / V s, 10 L / 50 m beyond it: D = 5000 + 0.2 L
     for ratio, label in ((1.2, Label.INFEASIBLE), (1.4, Label.MARGINAL), (1.8, Label.FEASIBLE)):
-        state = _state(180.0, 0.0, 5000.0, ratio, wind=(10.0, 180.0))
+        state = envelope_state(5000.0, ratio, wind=(10.0, 180.0))
         result = bound.label(state)
         assert result.shortest == pytest.approx(5000.0 + 0.2 * state.downrange)
         assert result.label is label, ratio
-    gale = bound.label(_state(180.0, 0.0, 5000.0, 3.0, wind=(50.0, 90.0)))  # beyond the airspeed: no track holds
+    gale = bound.label(envelope_state(5000.0, 3.0, wind=(50.0, 90.0)))  # beyond the airspeed: no track holds
     assert gale.label is Label.INFEASIBLE and gale.shortest == math.inf
-    plan, record = plan_state(_state(180.0, 0.0, 5000.0, 3.0, wind=(50.0, 90.0)))
+    plan, record = plan_state(envelope_state(5000.0, 3.0, wind=(50.0, 90.0)))
     assert record["status"] == "INFEASIBLE" and "at or above the airspeed" in record["message"]
-    tail = bound.label(_state(180.0, 0.0, 5000.0, 1.0, wind=(10.0, 0.0)))
+    tail = bound.label(envelope_state(5000.0, 1.0, wind=(10.0, 0.0)))
     assert tail.shortest == pytest.approx(4000.0) and tail.label is Label.FEASIBLE  # 5000 >= 1.15 D = 4600
 
 

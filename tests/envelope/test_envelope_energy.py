@@ -16,11 +16,11 @@ from dataclasses import replace
 from pathlib import Path
 
 import pytest
+from envelope_helpers import envelope_state
 
 from homotopy_core import STANDARD_GRAVITY as G
 from homotopy_guidance import envelope
 from homotopy_guidance.envelope import (
-    DIMENSIONS,
     EXIT_FALSE_OK,
     EXIT_USAGE,
     Energy,
@@ -142,15 +142,9 @@ def test_a_failing_or_recorded_state_replays_in_energy_mode(energy_sweep, tmp_pa
 
 
 # ------------------------------------------------------------------------------ the energy bound, by hand
-def _state(distance: float, ratio: float, reserve: float = 20.0, heading_deg: float = 0.0, airspeed: float = 50.0,
-           bank_fraction: float = 0.0) -> EnvelopeState:
-    """A state on the extended centreline (bearing 180 deg), bank limit 30 deg, roll-rate limit 20 deg/s."""
-    values = {"distance": distance, "bearing": math.pi, "heading": math.radians(heading_deg), "airspeed": airspeed,
-              "max_bank": math.radians(30.0), "max_roll_rate": math.radians(20.0),
-              "initial_bank_fraction": bank_fraction, "downrange_ratio": ratio, "wind_speed": 0.0,
-              "wind_direction": 0.0}
-    assert set(values) == {d.name for d in DIMENSIONS}
-    return EnvelopeState(0, values, Energy(default("glide_ratio"), reserve))
+def _state(distance: float, ratio: float, reserve: float = 20.0, **kwargs) -> EnvelopeState:
+    """A gliding state of the default glide ratio with ``reserve`` (:func:`envelope_helpers.envelope_state`)."""
+    return envelope_state(distance, ratio, energy=Energy(default("glide_ratio"), reserve), **kwargs)
 
 
 def test_a_state_has_the_height_whose_glide_is_its_downrange() -> None:
