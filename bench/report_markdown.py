@@ -293,7 +293,7 @@ def noise_table(rows: list[NoiseRow]) -> str:
 
 
 def headline_table(report: Report) -> str:
-    """Fig. 1 at N = 100, all solvers, plus the seed paper's own figure."""
+    """Fig. 1 at N = 100, all solvers, plus the paper's own figure."""
     rows = []
     ipopt = find_run(report.seed, "fig1", "ipopt").timing.median
     for solver in SOLVERS:
@@ -305,7 +305,7 @@ def headline_table(report: Report) -> str:
         rows.append(_headline_row("homotopy", "50", n50.homotopy, "-"))
     rows.append(
         [
-            "seed paper's homotopy",
+            "the paper's homotopy (Ueno)",
             "50",
             "2360",
             "-",
@@ -499,7 +499,7 @@ def markdown(report: Report, png_name: str, constrained_png: str = "") -> str:
         _intro(report),
         f"## Targets (issue 3)\n\n{_targets_section(report)}",
         f"## The machine's own spread\n\n{NOISE}\n\n{noise_table(report.noise)}",
-        f"## Fig. 1 at N = 100 and the seed paper's figure\n\n{headline_table(report)}",
+        f"## Fig. 1 at N = 100 and the paper's figure\n\n{headline_table(report)}",
         f"## Seed cases (Fig. 1-3), N = 100\n\n{seed_table(report.seed)}",
         f"Homotopy linear solves over all seed and envelope cases: {sorted(solves_all)} ({fixed}); "
         f"{fallback_text(report.seed + report.envelope)}.",
@@ -533,7 +533,7 @@ CHECKS = f"""\
    per interval); the error is max |(kappa, psi, x, y)(rF)|. Independent of every solver's
    discretisation. N = 100 answers of moderate cases fly to ~1e-4 to 1e-3 (the trapezoidal
    rule's O(h^2) error); threshold {BC_TOL:g}.
-2. *Discrete extremal*: the answer's states sampled at the N = 100 nodes, costates by the seed's
+2. *Discrete extremal*: the answer's states sampled at the N = 100 nodes, costates by the paper's
    least squares (Eq. 17), then "f at answer" = max |f| of the homotopy's discretised necessary
    conditions there, and up to 10 Newton steps on f. The answer passes if Newton converges
    (|f| <= 1e-10); "polish move" is how far (psi, x, y) moved (reported, not a failure: above
@@ -591,7 +591,7 @@ def node_section(data: dict) -> str:
     return (
         f"`python bench/node_latency.py` (run by `bench/run.py`): `homotopy_guidance_node` spawned as a child "
         f"process ({dds}); AircraftState published at {data['state_rate_hz']:g} Hz from a point that flies along "
-        f"the latest plan at 60 m/s, starting at the seed's Fig. 1 scaled to 3 km; {data['seconds']:g} s recorded "
+        f"the latest plan at 60 m/s, starting at the paper's Fig. 1 scaled to 3 km; {data['seconds']:g} s recorded "
         "per configuration after the first plan. *Latency*: receipt of approach_path here minus the publish time "
         "of the state whose stamp it carries (both clocks are this process's). *bank_command period*: nominal "
         "50 ms (command_rate 20 Hz); by stamp = the node's timer, by receipt = including DDS and this process.\n\n"

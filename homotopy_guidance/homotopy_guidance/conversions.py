@@ -32,7 +32,7 @@ SOURCES = {"homotopy": ApproachPath.SOURCE_HOMOTOPY, "geometric": ApproachPath.S
 """Plan.source -> ApproachPath.source (SOURCE_NAMES is the inverse)."""
 SOURCE_NAMES = {value: name for name, value in SOURCES.items()}
 
-# Diagnostic level for each guidance status (see the README's "safe behaviours").
+# Diagnostic level for each guidance status (docs/node.md, "Safe behaviours").
 DIAGNOSTIC_LEVELS = {
     Status.OK: DiagnosticStatus.OK,
     Status.NOT_CONVERGED: DiagnosticStatus.WARN,

@@ -110,7 +110,7 @@ class PlanningWorker:
 
 
 class GuidanceNode(Node):
-    """Managed node ``homotopy_guidance``: see the module docstring and the README.
+    """Managed node ``homotopy_guidance``: see the module docstring and docs/node.md.
 
     Everything ``on_configure`` creates is a typed attribute (None while unconfigured) and is
     destroyed by ``on_cleanup``, as in ros2/demos' ``lifecycle_py`` talker.
