@@ -23,7 +23,7 @@ services:
   # that runs with use_sim_time:=true instead.
   replay:
     <<: *guidance
-    command: ["homotopy_guidance_replay", "/data/input.mcap", "--out", "/data/out.mcap"]
+    command: ["homotopy_guidance_replay", "/data/input.mcap", "--out", "/data/out"]
     volumes:
       - ./data:/data
     depends_on:

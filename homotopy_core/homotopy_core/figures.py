@@ -1,7 +1,8 @@
-"""The seed paper's figures (Fig. 1-3, 5-7) and the CLI's plots, as PNG files.
+"""The figures of Seiya Ueno, "Numerical Methods for Trajectory Optimization of Aircraft" (Fig. 1-3,
+5-7; "Ueno, Fig. N" in their titles) and the CLI's plots, as PNG files.
 
 Figures are drawn on :class:`matplotlib.figure.Figure` objects (Agg canvas, no screen
-and no pyplot state). Every quantity is nondimensional, as in the seed: lengths in units
+and no pyplot state). Every quantity is nondimensional, as in the paper: lengths in units
 of the approach problem's reference length, the launch problem in units of unit thrust
 acceleration and unit final time.
 """
@@ -27,8 +28,8 @@ from .direct.launch import ALTITUDE, LaunchResult, linear_tangent_optimum, solve
 from .result import ApproachResult
 
 DPI = 130
-SEED_START = (-1.0, -0.5, 3.0 * math.pi / 4.0)
-"""(x0, y0, psi0) of the seed's Fig. 1-3."""
+PAPER_START = (-1.0, -0.5, 3.0 * math.pi / 4.0)
+"""(x0, y0, psi0) of the paper's Fig. 1-3."""
 FIG2_DOWNRANGES = (1.5, 2.0, 2.5, 3.0)
 FIG3_HEADINGS = ((3.0 * math.pi / 4.0, "3π/4"), (-5.0 * math.pi / 4.0, "−5π/4"))
 FIG7_STEP1_TARGETS = (0.6, 0.7, 0.8, 0.9)
@@ -85,8 +86,8 @@ def _alpha_colorbar(fig: Figure, ax: Axes, alpha_max: float = 1.0) -> None:
 
 
 def figure_1(path: Path) -> ApproachResult:
-    """Seed Fig. 1: the path over alpha from the straight line (alpha = 0) to the optimum."""
-    x0, y0, psi0 = SEED_START
+    """The paper's Fig. 1: the path over alpha from the straight line (alpha = 0) to the optimum."""
+    x0, y0, psi0 = PAPER_START
     result = solve_approach(x0, y0, psi0, 2.0, record=True)
     fig = Figure(figsize=(7.5, 6.0))
     ax = fig.add_subplot()
@@ -96,7 +97,7 @@ def figure_1(path: Path) -> ApproachResult:
     ax.plot(*result.history[0], "k--", lw=1.5, label="α = 0: initial guess (straight line)")
     ax.plot(*result.history[-1], color="tab:orange", lw=2.5, label=f"α = 1: optimum, J = {result.cost:.3f}")
     _draw_start_and_threshold(ax, x0, y0, psi0)
-    _axes_path(ax, "Seed Fig. 1: path over the homotopy, (x0, y0) = (−1, −0.5), ψ0 = 3π/4, rF = 2")
+    _axes_path(ax, "Ueno, Fig. 1: path over the homotopy, (x0, y0) = (−1, −0.5), ψ0 = 3π/4, rF = 2")
     _alpha_colorbar(fig, ax)
     ax.legend(loc="lower left", fontsize="small")
     fig.savefig(path, dpi=DPI, bbox_inches="tight")
@@ -104,8 +105,8 @@ def figure_1(path: Path) -> ApproachResult:
 
 
 def figure_2(path: Path) -> list[ApproachResult]:
-    """Seed Fig. 2: optima for several downranges rF from the same straight-line guess."""
-    x0, y0, psi0 = SEED_START
+    """The paper's Fig. 2: optima for several downranges rF from the same straight-line guess."""
+    x0, y0, psi0 = PAPER_START
     results = [solve_approach(x0, y0, psi0, rf) for rf in FIG2_DOWNRANGES]
     guess_x, guess_y = _guess_path(ApproachProblem(x0, y0, psi0, FIG2_DOWNRANGES[0]))
     fig = Figure(figsize=(7.5, 6.0))
@@ -114,7 +115,7 @@ def figure_2(path: Path) -> list[ApproachResult]:
     for rf, result in zip(FIG2_DOWNRANGES, results, strict=True):
         ax.plot(result.x, result.y, lw=2, label=f"optimum, rF = {rf:g}, J = {result.cost:.2f}")
     _draw_start_and_threshold(ax, x0, y0, psi0)
-    _axes_path(ax, "Seed Fig. 2: optimal paths for several downranges rF\n(dashed: initial guess, solid: optima)")
+    _axes_path(ax, "Ueno, Fig. 2: optimal paths for several downranges rF\n(dashed: initial guess, solid: optima)")
     ax.legend(**OUTSIDE_RIGHT)
     fig.savefig(path, dpi=DPI, bbox_inches="tight")
     return results
@@ -127,8 +128,8 @@ def _guess_path(problem: ApproachProblem) -> tuple[np.ndarray, np.ndarray]:
 
 
 def figure_3(path: Path) -> list[ApproachResult]:
-    """Seed Fig. 3: the same initial heading taken as 3 pi/4 (right turn) and -5 pi/4 (left turn)."""
-    x0, y0, _ = SEED_START
+    """The paper's Fig. 3: the same initial heading taken as 3 pi/4 (right turn) and -5 pi/4 (left turn)."""
+    x0, y0, _ = PAPER_START
     results = [solve_approach(x0, y0, psi0, 3.0) for psi0, _ in FIG3_HEADINGS]
     guess_x, guess_y = _guess_path(ApproachProblem(x0, y0, FIG3_HEADINGS[0][0], 3.0))
     fig = Figure(figsize=(7.5, 6.0))
@@ -138,7 +139,7 @@ def figure_3(path: Path) -> list[ApproachResult]:
         turn = TURN_NAMES[result.turn_direction]
         ax.plot(result.x, result.y, lw=2, label=f"ψ0 = {name} ({turn} turn), J = {result.cost:.2f}")
     _draw_start_and_threshold(ax, x0, y0, FIG3_HEADINGS[0][0])
-    _axes_path(ax, "Seed Fig. 3: minimum curvature-rate paths\nψ0 = 3π/4 vs −5π/4 (the same heading), rF = 3")
+    _axes_path(ax, "Ueno, Fig. 3: minimum curvature-rate paths\nψ0 = 3π/4 vs −5π/4 (the same heading), rF = 3")
     ax.legend(**OUTSIDE_RIGHT)
     fig.savefig(path, dpi=DPI, bbox_inches="tight")
     return results
@@ -173,7 +174,7 @@ def _launch_family(ax: Axes, history: np.ndarray, alphas: np.ndarray, every: int
 
 
 def figure_5(path: Path, result: LaunchResult) -> None:
-    """Seed Fig. 5: STEP-1 trajectories over alpha (J1 = 0.8) from the crude guess."""
+    """The paper's Fig. 5: STEP-1 trajectories over alpha (J1 = 0.8) from the crude guess."""
     history = result.step1_history
     alphas = np.linspace(0.0, 1.0, len(history))
     fig = Figure(figsize=(7.5, 5.0))
@@ -181,14 +182,14 @@ def figure_5(path: Path, result: LaunchResult) -> None:
     _launch_family(ax, history, alphas, every=5)
     ax.plot(history[0, 0], history[0, 1], "k--", lw=1.5, label="α = 0: initial guess")
     ax.plot(history[-1, 0], history[-1, 1], color="tab:orange", lw=2.5, label="α = 1: vx(1) = 0.8 on the constraints")
-    _axes_launch(ax, "Seed Fig. 5: launch, STEP-1 trajectories over α (J1 = 0.8)")
+    _axes_launch(ax, "Ueno, Fig. 5: launch, STEP-1 trajectories over α (J1 = 0.8)")
     _alpha_colorbar(fig, ax)
     ax.legend(loc="upper left", fontsize="small")
     fig.savefig(path, dpi=DPI, bbox_inches="tight")
 
 
 def figure_6(path: Path, result: LaunchResult) -> None:
-    """Seed Fig. 6: STEP-2 trajectories over alpha (J1 = 1.0) up to the extrapolated fold."""
+    """The paper's Fig. 6: STEP-2 trajectories over alpha (J1 = 1.0) up to the extrapolated fold."""
     history, alphas = result.step2_history, result.step2_alpha
     fig = Figure(figsize=(7.5, 5.0))
     ax = fig.add_subplot()
@@ -207,14 +208,14 @@ def figure_6(path: Path, result: LaunchResult) -> None:
     ax.plot(
         *_linear_tangent_trajectory(), ":", color="tab:red", lw=2, label=f"linear tangent law, vx(1) = {j_star:.4f}"
     )
-    _axes_launch(ax, "Seed Fig. 6: launch, STEP-2 trajectories over α (J1 = 1.0)")
+    _axes_launch(ax, "Ueno, Fig. 6: launch, STEP-2 trajectories over α (J1 = 1.0)")
     _alpha_colorbar(fig, ax, result.alpha)
     ax.legend(loc="upper left", fontsize="small")
     fig.savefig(path, dpi=DPI, bbox_inches="tight")
 
 
 def figure_7(path: Path, nodes: int = 50) -> list[LaunchResult]:
-    """Seed Fig. 7: log det(A A^T) over STEP-2 for several STEP-1 targets J1."""
+    """The paper's Fig. 7: log det(A A^T) over STEP-2 for several STEP-1 targets J1."""
     results = [solve_launch(nodes=nodes, j1_step1=j1, record=True) for j1 in FIG7_STEP1_TARGETS]
     fig = Figure(figsize=(11.0, 4.5))
     ax_alpha, ax_cost = fig.subplots(1, 2, sharey=True)
@@ -239,7 +240,7 @@ def figure_7(path: Path, nodes: int = 50) -> list[LaunchResult]:
     for ax in (ax_alpha, ax_cost):
         ax.grid(True, alpha=0.3)
         ax.legend(loc="lower left", fontsize="small")
-    fig.suptitle("Seed Fig. 7: determinant of the matrix inverted in Eq. 30 (STEP-2, J1 = 1.0)")
+    fig.suptitle("Ueno, Fig. 7: determinant of the matrix inverted in Eq. 30 (STEP-2, J1 = 1.0)")
     fig.savefig(path, dpi=DPI, bbox_inches="tight")
     return results
 
@@ -298,7 +299,7 @@ def plot_launch(result: LaunchResult, path: Path | str) -> None:
 
 
 def write_all(out_dir: Path | str) -> dict[str, bool]:
-    """Write every seed figure into ``out_dir``; returns ``{file name: all solves converged}``."""
+    """Write every figure of the paper into ``out_dir``; returns ``{file name: all solves converged}``."""
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     launch = solve_launch(record=True)
