@@ -160,7 +160,7 @@ def starts(row: PlanRow, problem: hc.ApproachProblem) -> dict[str, tuple[float, 
     """Each of :data:`STARTS` that exists for this plan: (psi0 of its branch, start on the plan's grid)."""
     plan, n = row.plan, len(row.plan.arc_length) - 1
     dist = row.state.distance
-    right, left = hc.approach.turn_branches(problem.psi0)
+    right, left = hc.turn_branches(problem.psi0)
     turn = 2.0 * math.pi
     out = {name: (psi0, line_start(problem, psi0, n))
            for name, psi0 in zip(STARTS[:4], (right, left, right + turn, left - turn), strict=True)}

@@ -13,8 +13,8 @@ import numba
 import numpy as np
 from cases import Case
 
-from homotopy_core import ApproachProblem, linear_solve_count, solve_approach
-from homotopy_core.approach import _kernels, _limits, _linear, straight_line_guess
+from homotopy_core import ApproachProblem, linear_solve_count, solve_approach, straight_line_guess
+from homotopy_core.approach import _kernels, _limits, _linear
 from homotopy_core.approach.costate import estimate_costates
 from homotopy_core.approach.layout import PSI, split
 from homotopy_core.reference.discretisation import residual
@@ -53,7 +53,7 @@ def _per_call(fn: Callable[[], object], calls: int) -> float:
 
 
 @numba.njit(nogil=True)
-def _repeat_linear_solve(calls, psi, lam3, lam4, b, h, work, out) -> None:  # noqa: ANN001
+def _repeat_linear_solve(calls, psi, lam3, lam4, b, h, work, out) -> None:
     for _ in range(calls):
         _linear.linear_solve(psi, lam3, lam4, b, h, work, out)
 
@@ -94,7 +94,7 @@ def breakdown(case: Case, nodes: int = 100, rounds: int = 200) -> Breakdown:
 
 
 @numba.njit(nogil=True)
-def _repeat_parts(calls, part, psi, lam3, lam4, b, h, work, out) -> None:  # noqa: ANN001
+def _repeat_parts(calls, part, psi, lam3, lam4, b, h, work, out) -> None:
     """``calls`` times one piece of ``_linear.linear_solve`` (part 0..6), in compiled code."""
     sweep, trig, ab, rhs, piv, coef, ric, _ = work
     n = psi.shape[0] - 1

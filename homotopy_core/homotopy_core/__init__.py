@@ -8,7 +8,9 @@ compiled solver against (:mod:`homotopy_core.reference`). Shared: the statuses a
 base (:mod:`.result`), SI <-> nondimensional (:mod:`.scaling`). No ROS import anywhere in this package.
 """
 
-from .approach import (
+from .approach.dubins import radius_for, shortest_length
+from .approach.geometric import GeometricPath, flyable_path
+from .approach.homotopy import (
     TurnPair,
     guess_heading,
     linear_solve_count,
@@ -19,8 +21,6 @@ from .approach import (
     straight_line_guess,
     turn_branches,
 )
-from .approach.dubins import radius_for, shortest_length
-from .approach.geometric import GeometricPath, flyable_path
 from .approach.limits import BarrierOptions, Limits
 from .approach.options import HomotopyOptions
 from .approach.planning import (

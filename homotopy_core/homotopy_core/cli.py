@@ -348,7 +348,7 @@ def approach_plans(args: argparse.Namespace) -> dict[str, Plan]:
     """One plan per turn, each solve timed on its own.
 
     Keys are ``given`` for ``--turn given``, else ``right`` and ``left`` (the 2 pi branches of
-    :func:`~homotopy_core.approach.turn_branches`, as :func:`~homotopy_core.approach.solve_both_turns`).
+    :func:`~homotopy_core.turn_branches`, as :func:`~homotopy_core.solve_both_turns`).
     """
     psi0 = args.psi0 if args.psi0 is not None else math.radians(args.psi0_deg)
     if args.turn == "given":

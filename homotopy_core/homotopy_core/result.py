@@ -83,12 +83,8 @@ class ApproachResult(SolveResult):
 
     Attributes
     ----------
-    converged : bool
-        True only when ``status`` is :attr:`SolveStatus.SUCCESS`.
-    status : SolveStatus
-    message : str
     cost : float
-        J = integral of u**2 / 2 over r (trapezoidal rule).
+        J = integral of u**2 / 2 over r (trapezoidal rule); the other base fields: :class:`SolveResult`.
     residual_norm : float
         Max-norm of the discretised necessary conditions f at the returned iterate.
     bc_error : ndarray, shape (8,)

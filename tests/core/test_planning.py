@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 
 import homotopy_core as hc
-from homotopy_core.approach import solve_bound
+from homotopy_core.approach.homotopy import solve_bound
 from homotopy_core.approach.planning import (
     BOUND_MARGIN,
     HOMOTOPY,

@@ -15,29 +15,3 @@ RK4 along the homotopy, then Newton. The modules, in the order a plan uses them:
 
 The readable numpy references the tests check these against are in :mod:`homotopy_core.reference`.
 """
-
-from .homotopy import (
-    TurnPair,
-    guess_heading,
-    linear_solve_count,
-    regrid_guess,
-    solve,
-    solve_approach,
-    solve_both_turns,
-    solve_bound,
-    straight_line_guess,
-    turn_branches,
-)
-
-__all__ = [
-    "TurnPair",
-    "guess_heading",
-    "linear_solve_count",
-    "regrid_guess",
-    "solve",
-    "solve_approach",
-    "solve_both_turns",
-    "solve_bound",
-    "straight_line_guess",
-    "turn_branches",
-]

@@ -125,7 +125,7 @@ def workspace(nodes: int) -> tuple:
 
 
 @numba.njit(cache=True, nogil=True)
-def linear_solve(psi, lam3, lam4, b, h, work, out) -> tuple:  # noqa: ANN001 (numba signature)
+def linear_solve(psi, lam3, lam4, b, h, work, out) -> tuple:
     """Solve J(z) dz = b: shooting; the Riccati sweep when shooting would be inaccurate; the pivoted LU
     when the sweep refuses too. Once shooting refused a system of this ``work``, the sweep is tried
     first (it costs ~2x shooting, a refused shooting ~1x on top), until it refuses one itself.
@@ -182,7 +182,7 @@ def quadrature_rhs(b: np.ndarray, n: int) -> tuple:
 
 
 @numba.njit(cache=True, nogil=True)
-def recover_xy(sin_psi, cos_psi, b, h, dlam3, dlam4, out) -> None:  # noqa: ANN001
+def recover_xy(sin_psi, cos_psi, b, h, dlam3, dlam4, out) -> None:
     """dx, dy of out by the cumulative trapezoidal sums on its dpsi; store dlam3, dlam4."""
     n = sin_psi.shape[0] - 1
     hh = 0.5 * h
@@ -202,7 +202,7 @@ def recover_xy(sin_psi, cos_psi, b, h, dlam3, dlam4, out) -> None:  # noqa: ANN0
 
 
 @numba.njit(cache=True, nogil=True)
-def shooting_solve(sin_psi, cos_psi, lam3, lam4, coef, b, h, sweep, out) -> bool:  # noqa: ANN001
+def shooting_solve(sin_psi, cos_psi, lam3, lam4, coef, b, h, sweep, out) -> bool:
     """The two-sided shooting of the module docstring; False if its answer is not to be trusted.
 
     ``coef`` has shape (2, N + 1), ``sweep`` (2, N - N // 2 + 1, 4, NC); out, shape
@@ -227,7 +227,7 @@ def shooting_solve(sin_psi, cos_psi, lam3, lam4, coef, b, h, sweep, out) -> bool
 
 
 @numba.njit(cache=True, nogil=True)
-def _sweep(sin_psi, cos_psi, lam3, lam4, coef, b, h, forward, w, q) -> float:  # noqa: ANN001
+def _sweep(sin_psi, cos_psi, lam3, lam4, coef, b, h, forward, w, q) -> float:
     """Carry the NC columns from an end node to node N // 2, accumulating the quadrature rows.
 
     ``w[i]`` (4 x NC) receives the columns at the i-th node from the start (node i forward,
@@ -284,7 +284,7 @@ def _sweep(sin_psi, cos_psi, lam3, lam4, coef, b, h, forward, w, q) -> float:  #
 
 
 @numba.njit(cache=True, nogil=True, inline="always")
-def _step(src, dst, e, hd, hd2, ends, qs, qc, q) -> None:  # noqa: ANN001
+def _step(src, dst, e, hd, hd2, ends, qs, qc, q) -> None:
     """dst = B^-1 (A src + e) for every column (B, A of one interval, closed form); q += (qs, qc) psi.
 
     src, dst, e have shape (4, C), q (2, C), for any number C of columns.
@@ -313,7 +313,7 @@ def _step(src, dst, e, hd, hd2, ends, qs, qc, q) -> None:  # noqa: ANN001
 
 
 @numba.njit(cache=True, nogil=True)
-def _matching_system(wm, vm, q, dxy, a, u) -> None:  # noqa: ANN001
+def _matching_system(wm, vm, q, dxy, a, u) -> None:
     """The 6 x 6 system of the module docstring into (a, u), u the right-hand side."""
     for v in range(4):
         a[v, 0] = wm[v, 1]
@@ -334,7 +334,7 @@ def _matching_system(wm, vm, q, dxy, a, u) -> None:  # noqa: ANN001
 
 
 @numba.njit(cache=True, nogil=True)
-def _dense_solve(a, u) -> bool:  # noqa: ANN001
+def _dense_solve(a, u) -> bool:
     """Solve a x = u in place (u <- x) by Gaussian elimination with partial pivoting.
 
     Rows, then columns, are scaled to unit max-norm first, so that the pivot test is
@@ -374,7 +374,7 @@ def _dense_solve(a, u) -> bool:  # noqa: ANN001
 
 
 @numba.njit(cache=True, nogil=True)
-def _scale_rows(a, scale) -> bool:  # noqa: ANN001
+def _scale_rows(a, scale) -> bool:
     """Divide each row of a by its max-norm, kept in ``scale``; False if a row is zero (or nan)."""
     for i in range(a.shape[0]):
         s = 0.0
@@ -389,7 +389,7 @@ def _scale_rows(a, scale) -> bool:  # noqa: ANN001
 
 
 @numba.njit(cache=True, nogil=True)
-def _combine(w, count, u1, u2, g3, g4, first, step, out) -> None:  # noqa: ANN001
+def _combine(w, count, u1, u2, g3, g4, first, step, out) -> None:
     """Node values of out from a sweep's columns: w_k = W_k [1, u1, u2, g3, g4] for ``count`` nodes."""
     for i in range(count):
         o = NODE_VARS * (first + step * i)
@@ -402,7 +402,7 @@ def _combine(w, count, u1, u2, g3, g4, first, step, out) -> None:  # noqa: ANN00
 
 
 @numba.njit(cache=True, nogil=True)
-def riccati_solve(sin_psi, cos_psi, lam3, lam4, coef, b, h, ric, rhs, out) -> bool:  # noqa: ANN001
+def riccati_solve(sin_psi, cos_psi, lam3, lam4, coef, b, h, ric, rhs, out) -> bool:
     """The Riccati sweep of the module docstring; False if a 2 x 2 pivot is too small or not finite.
 
     ``ric`` (shape (N + 1, 2, 10)) holds, per node, S_k (columns 0-1), v_k (2-4), M_k^-1 (5-6) and
@@ -414,13 +414,14 @@ def riccati_solve(sin_psi, cos_psi, lam3, lam4, coef, b, h, ric, rhs, out) -> bo
         return False
     end = N_BC + NODE_VARS * n
     s = ric[n]
-    ok, p0, p1 = _solve_2x2_rel(s[0, 0], s[0, 1], s[1, 0], s[1, 1], b[end + KAPPA] - s[0, 2], b[end + PSI] - s[1, 2])
+    ok, p0, p1 = solve_2x2(s[0, 0], s[0, 1], s[1, 0], s[1, 1], b[end + KAPPA] - s[0, 2], b[end + PSI] - s[1, 2],
+                          RICCATI_RCOND)
     if not ok:
         return False
     p = np.empty((2, 3))
     p[0, 0], p[1, 0] = p0, p1
     for col in range(1, 3):
-        _, p0, p1 = _solve_2x2_rel(s[0, 0], s[0, 1], s[1, 0], s[1, 1], -s[0, 2 + col], -s[1, 2 + col])
+        _, p0, p1 = solve_2x2(s[0, 0], s[0, 1], s[1, 0], s[1, 1], -s[0, 2 + col], -s[1, 2 + col], RICCATI_RCOND)
         p[0, col], p[1, col] = p0, p1
     for k in range(n, -1, -1):
         r = ric[k]
@@ -440,7 +441,7 @@ def riccati_solve(sin_psi, cos_psi, lam3, lam4, coef, b, h, ric, rhs, out) -> bo
 
 
 @numba.njit(cache=True, nogil=True)
-def _riccati_forward(sin_psi, cos_psi, lam3, lam4, coef, b, h, ric) -> bool:  # noqa: ANN001
+def _riccati_forward(sin_psi, cos_psi, lam3, lam4, coef, b, h, ric) -> bool:
     """S_k, v_k, M_k^-1, t_k of every interval from node 0 (S_0 = 0, v_0 the initial kappa, psi)."""
     n = sin_psi.shape[0] - 1
     hd = 0.5 * h
@@ -470,7 +471,7 @@ def _riccati_forward(sin_psi, cos_psi, lam3, lam4, coef, b, h, ric) -> bool:  # 
 
 
 @numba.njit(cache=True, nogil=True, inline="always")
-def _riccati_step(phi, here, there) -> bool:  # noqa: ANN001
+def _riccati_step(phi, here, there) -> bool:
     """S, v at node k + 1 and M^-1, t of interval k (into ``here``) from ``phi`` = [Phi | F] (4 x 7)."""
     s00, s01, s10, s11 = here[0, 0], here[0, 1], here[1, 0], here[1, 1]
     # M = Phi_px S + Phi_pp, G = Phi_xx S + Phi_xp
@@ -501,21 +502,11 @@ def _riccati_step(phi, here, there) -> bool:  # noqa: ANN001
     return np.isfinite(det)
 
 
-@numba.njit(cache=True, nogil=True)
-def _solve_2x2_rel(s00, s01, s10, s11, t0, t1) -> tuple:  # noqa: ANN001
-    """:func:`solve_2x2` with the Riccati sweep's pivot limit."""
-    det = s00 * s11 - s01 * s10
-    scale = max(abs(s00), abs(s01), abs(s10), abs(s11))
-    if not abs(det) > RICCATI_RCOND * scale * scale:
-        return False, 0.0, 0.0
-    return True, (s11 * t0 - s01 * t1) / det, (s00 * t1 - s10 * t0) / det
-
-
 # --- pivoted banded LU (fallback) ----------------------------------------------------------
 
 
 @numba.njit(cache=True, nogil=True)
-def band_solve(sin_psi, cos_psi, lam3, lam4, coef, b, h, ab, rhs, piv, out) -> int:  # noqa: ANN001
+def band_solve(sin_psi, cos_psi, lam3, lam4, coef, b, h, ab, rhs, piv, out) -> int:
     """Solve by the pivoted banded LU of the reduced system and the 2 x 2 Schur complement.
 
     Work arrays ab, rhs, piv as in :func:`workspace`, coef shape (2, N + 1). Returns SOLVED,
@@ -529,7 +520,7 @@ def band_solve(sin_psi, cos_psi, lam3, lam4, coef, b, h, ab, rhs, piv, out) -> i
 
 
 @numba.njit(cache=True, nogil=True)
-def _with_quadrature(sin_psi, cos_psi, b, h, rhs, out) -> int:  # noqa: ANN001
+def _with_quadrature(sin_psi, cos_psi, b, h, rhs, out) -> int:
     """out from the reduced system's three solutions ``rhs`` (shape (4 (N + 1), 3): for b, and for
     the lam3, lam4 columns G, row 4 j + v the v-th of (kappa, psi, lam1, lam2) at node j) and the
     2 x 2 Schur complement of the quadrature rows: SOLVED or SINGULAR_SCHUR."""
@@ -560,21 +551,22 @@ def _with_quadrature(sin_psi, cos_psi, b, h, rhs, out) -> int:  # noqa: ANN001
 
 
 @numba.njit(cache=True, nogil=True)
-def solve_2x2(s00, s01, s10, s11, t0, t1) -> tuple:  # noqa: ANN001
+def solve_2x2(s00, s01, s10, s11, t0, t1, rcond=SCHUR_RCOND) -> tuple:
     """(ok, x0, x1) with [[s00, s01], [s10, s11]] x = (t0, t1), by Cramer's rule.
 
     ok is False, and x zero, when the matrix is singular relative to its largest entry:
-    |det| <= SCHUR_RCOND max|s_ij|**2 (a 2 x 2 Schur complement of the LU path).
+    |det| <= rcond max|s_ij|**2 (SCHUR_RCOND: a 2 x 2 Schur complement of the LU path;
+    RICCATI_RCOND: the Riccati sweep's last pivot).
     """
     det = s00 * s11 - s01 * s10
     scale = max(abs(s00), abs(s01), abs(s10), abs(s11))
-    if not abs(det) > SCHUR_RCOND * scale * scale:
+    if not abs(det) > rcond * scale * scale:
         return False, 0.0, 0.0
     return True, (s11 * t0 - s01 * t1) / det, (s00 * t1 - s10 * t0) / det
 
 
 @numba.njit(cache=True, nogil=True)
-def _fill(sin_psi, cos_psi, lam3, lam4, coef, b, h, ab, rhs) -> None:  # noqa: ANN001
+def _fill(sin_psi, cos_psi, lam3, lam4, coef, b, h, ab, rhs) -> None:
     """Band of the reduced system (rows: 2 initial conditions, 4 per interval, 2 final) and 3 rhs.
 
     Row order per interval: psi, kappa, lam2, lam1 (each row's diagonal entry is the

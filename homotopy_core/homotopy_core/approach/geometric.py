@@ -1409,7 +1409,7 @@ def flyable_path(
     turn : {0, 1, -1}
         0: any path; +1: only a net left (counter-clockwise) turn, ``psi[-1] > psi[0]``; -1:
         only a net right turn or none, ``psi[-1] <= psi[0]``. This is the planner's split of
-        the heading into turn branches (:func:`homotopy_core.approach.turn_branches`: the
+        the heading into turn branches (:func:`homotopy_core.turn_branches`: the
         right branch psi0 mod 2 pi in [0, 2 pi) includes no turn), so a path found for a turn
         is on that turn's branch.
 

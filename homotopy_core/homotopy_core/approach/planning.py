@@ -272,7 +272,7 @@ class _Work:
         self.flyable: GeometricPath | None = None
 
     def solve(self, problem: ApproachProblem, options: HomotopyOptions, **kwargs: object) -> ApproachResult:
-        """:func:`homotopy_core.approach.solve`, recording the alpha path if the plan does."""
+        """:func:`homotopy_core.solve`, recording the alpha path if the plan does."""
         return solve(problem, options, record=self.record, **kwargs)
 
     def count(self, result: ApproachResult) -> None:
