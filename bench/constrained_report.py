@@ -9,19 +9,19 @@ from pathlib import Path
 import matplotlib
 
 matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402 -- after the backend
-import numpy as np  # noqa: E402
-from constrained import STARTS, ConstrainedRun, PlanRow  # noqa: E402
-from targets import (  # noqa: E402
+import matplotlib.pyplot as plt
+import numpy as np
+from constrained import STARTS, ConstrainedRun, PlanRow
+from targets import (
     TARGET_COVERAGE,
     TARGET_HOMOTOPY_SHARE,
     TARGET_PLAN_MAX,
     TARGET_PLAN_P99,
 )
 
-from homotopy_guidance.envelope import Label  # noqa: E402
-from homotopy_guidance.envelope_report import wilson  # noqa: E402
-from homotopy_guidance.planner import Status  # noqa: E402
+from homotopy_guidance.envelope import Label
+from homotopy_guidance.envelope_report import wilson
+from homotopy_guidance.planner import Status
 
 PAPER = 'Seiya Ueno, "Numerical Methods for Trajectory Optimization of Aircraft"'
 

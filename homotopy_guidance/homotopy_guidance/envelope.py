@@ -217,7 +217,7 @@ class Energy:
         return {"glide_ratio": self.glide_ratio, "reserve": self.reserve}
 
     @classmethod
-    def from_json(cls, data: Any) -> Energy:  # noqa: ANN401 -- parsed JSON
+    def from_json(cls, data: Any) -> Energy:
         """From :meth:`to_json`'s form (UsageError if it is not one)."""
         try:
             return cls(float(data["glide_ratio"]), float(data["reserve"]))
@@ -389,7 +389,7 @@ class EnvelopeState:
         return {**data, "energy": self.energy.to_json()} if self.energy else data
 
     @classmethod
-    def from_json(cls, data: Any) -> EnvelopeState:  # noqa: ANN401 -- parsed JSON
+    def from_json(cls, data: Any) -> EnvelopeState:
         """From :meth:`to_json`'s form, or a record / failing-state entry holding it under ``state`` (and its
         energy setting, if any, under ``energy``)."""
         if isinstance(data, dict) and isinstance(data.get("state"), dict):
@@ -881,7 +881,7 @@ def dask_client(workers: int, scheduler: str | None) -> Iterator[tuple[Any, str]
                 cluster.close()
 
 
-def cores(client: Any) -> int:  # noqa: ANN401 -- a dask.distributed.Client
+def cores(client: Any) -> int:
     """Worker threads of the cluster (= worker cores: one thread per worker process)."""
     return sum(w["nthreads"] for w in client.scheduler_info()["workers"].values())
 
@@ -894,7 +894,7 @@ class Job(NamedTuple):
     recorder: Any  # a Recorder or a _Collector
 
 
-def sweep(client: Any, jobs: Sequence[Job], chunk_size: int,  # noqa: ANN401
+def sweep(client: Any, jobs: Sequence[Job], chunk_size: int,
           on_chunk: Callable[[Job, list[dict[str, Any]]], None], stop_after: int = 0) -> float:
     """Plan each job's ids ``todo`` in chunks on the cluster, ``on_chunk(job, records)`` per finished chunk;
     the wall time [s].

@@ -426,7 +426,7 @@ def with_reserves(summary: dict[str, Any], summaries: Sequence[dict[str, Any]]) 
     return {**summary, "reserves": reserve_rows(summaries)}
 
 
-def json_safe(value: Any) -> Any:  # noqa: ANN401 -- any JSON-able tree
+def json_safe(value: Any) -> Any:
     """The tree with NaN and inf as None (strict JSON)."""
     if isinstance(value, float):
         return value if math.isfinite(value) else None
@@ -499,7 +499,7 @@ def _table(header: Sequence[str], rows: Sequence[Sequence[Any]]) -> str:
     return "\n".join(lines)
 
 
-def _display(d: Any, value: float) -> str:  # noqa: ANN401 -- a Dimension
+def _display(d: Any, value: float) -> str:
     """A dimension's value in its unit, to about 4 digits (whole metres for a distance)."""
     v = value / d.to_si
     return f"{v:.0f}" if abs(v) >= 1000.0 else f"{v:.4g}"

@@ -63,7 +63,7 @@ class Profile:
         return cls(d, height, lowest, starts, glide, mark)
 
 
-def draw_runway(ax: Any, cfg: GuidanceConfig, scale: float) -> None:  # noqa: ANN401 -- matplotlib Axes
+def draw_runway(ax: Any, cfg: GuidanceConfig, scale: float) -> None:
     """Threshold marker and an arrow along the landing course."""
     threshold = cfg.threshold
     end = threshold.to_enu(0.25 * scale, 0.0)
@@ -75,7 +75,7 @@ def draw_runway(ax: Any, cfg: GuidanceConfig, scale: float) -> None:  # noqa: AN
                 arrowprops={"arrowstyle": "->", "color": "red", "linewidth": 1.5})
 
 
-def plot_plans(ax: Any, plans: list[Plan], states: list[StateSample]) -> None:  # noqa: ANN401
+def plot_plans(ax: Any, plans: list[Plan], states: list[StateSample]) -> None:
     """The flown track over every OK plan: the plan in force at the end stands apart from the superseded ones."""
     shown = [p for p in plans if p.ok and len(p.x)]
     for i, p in enumerate(shown[:-1]):
@@ -97,7 +97,7 @@ WIND_ARROW_AT = (0.09, 0.9)
 WIND_ARROW_INCHES = 0.45
 
 
-def draw_wind(ax: Any, wind: WindArrow) -> None:  # noqa: ANN401 -- matplotlib Axes
+def draw_wind(ax: Any, wind: WindArrow) -> None:
     """The wind arrow (direction blown toward, a fixed length in inches: the track's aspect does not
     bend it) and its label under it."""
     east, north, label = wind
@@ -113,7 +113,7 @@ FINAL = 800.0
 """Distance flown (m) before the end that the profile's inset magnifies."""
 
 
-def _profile_lines(ax: Any, profile: Profile, labels: bool) -> None:  # noqa: ANN401
+def _profile_lines(ax: Any, profile: Profile, labels: bool) -> None:
     for i, (d0, h0, downrange) in enumerate(profile.plans):
         last = i == len(profile.plans) - 1
         drop = downrange / profile.glide_ratio if profile.glide_ratio else 0.0
@@ -129,7 +129,7 @@ def _profile_lines(ax: Any, profile: Profile, labels: bool) -> None:  # noqa: AN
     ax.grid(True, alpha=0.3)
 
 
-def plot_profile(ax: Any, profile: Profile) -> None:  # noqa: ANN401
+def plot_profile(ax: Any, profile: Profile) -> None:
     """Flown heights against the distance flown, over each plan's glide (downrange / glide ratio; level
     plans in fixed mode); in glide mode an inset magnifies the last FINAL metres, where a shortfall of a few
     metres of height shows."""

@@ -135,7 +135,7 @@ class Link:
     /diagnostics message as received (CDR bytes), with the clock time it arrived at.
     """
 
-    def __init__(self, context: Any, state_type: str, namespace: str = "",  # noqa: ANN401 -- an rclpy Context
+    def __init__(self, context: Any, state_type: str, namespace: str = "",
                  recorder: Callable[[str, int, bytes], None] | None = None) -> None:
         from diagnostic_msgs.msg import DiagnosticArray
         from geometry_msgs.msg import TwistWithCovarianceStamped
@@ -193,7 +193,7 @@ class Link:
         self.clock_ns = t_ns
         self.clock_pub.publish(conversions.clock(t_ns))
 
-    def spin_until(self, predicate: Callable[[], bool], timeout: float, proc: Any = None) -> bool:  # noqa: ANN401
+    def spin_until(self, predicate: Callable[[], bool], timeout: float, proc: Any = None) -> bool:
         """Spin until ``predicate()``; False on timeout; LiveError if the spawned node died."""
         end = time.monotonic() + timeout
         while not predicate():
@@ -222,7 +222,7 @@ class LockStep:
     clock step waits for the node's command of its tick (then it goes on without it).
     """
 
-    def __init__(self, link: Link, settings: Settings, proc: Any, timeout: float,  # noqa: ANN401
+    def __init__(self, link: Link, settings: Settings, proc: Any, timeout: float,
                  note: Callable[[str], None] | None = None, settle: float = SETTLE,
                  tick_wait: float = TICK_WAIT) -> None:
         self.link, self.proc, self.timeout = link, proc, timeout
@@ -276,7 +276,7 @@ class LockStep:
             link.publish_clock(t_pre)
         self.prev_ns = t_pre
 
-    def step(self, t_ns: int, raw: Any, sample: StateSample | str) -> str:  # noqa: ANN401
+    def step(self, t_ns: int, raw: Any, sample: StateSample | str) -> str:
         """Clock, then sample (a replay step); the mirror's rejection reason ('' if accepted)."""
         self.clock(t_ns)
         return self.sample(t_ns, raw, sample)
@@ -294,14 +294,14 @@ class LockStep:
         self.prev_ns = t_ns
         return came
 
-    def wind(self, raw: Any, w: WindSample) -> str:  # noqa: ANN401
+    def wind(self, raw: Any, w: WindSample) -> str:
         """Before step 1 of a tick: publish a wind message (rclpy message or CDR bytes), taken by the mirror at
         the clock the node is still at (the clock step's round trip then orders it before the tick's state
         and its plans); the mirror's rejection reason."""
         self.link.wind_pub.publish(raw)
         return self.mirror.wind(self.prev_ns if self.prev_ns is not None else 0, w)
 
-    def sample(self, t_ns: int, raw: Any, sample: StateSample | str) -> str:  # noqa: ANN401
+    def sample(self, t_ns: int, raw: Any, sample: StateSample | str) -> str:
         """Step 2: publish the state message (rclpy message or CDR bytes); the mirror's rejection reason."""
         self.link.state_pub.publish(raw)
         reason, expected = self.mirror.sample(t_ns, sample)

@@ -105,7 +105,7 @@ class PlanningWorker:
                 sample = self._guidance.due(now)
                 if sample is not None:
                     self._on_plan(self._guidance.plan(sample, now))
-            except Exception as exc:  # noqa: BLE001 -- the planning thread must outlive one failed cycle; reported
+            except Exception as exc:
                 self._on_error(f"planning cycle failed: {exc!r}")
 
 

@@ -73,7 +73,7 @@ class Param:
         """An optional double: NaN (its default) means not given."""
         return isinstance(self.default, float) and math.isnan(self.default)
 
-    def check(self, value: Any) -> str:  # noqa: ANN401 -- any value read from a file or a service
+    def check(self, value: Any) -> str:
         """Why ``value`` cannot be this parameter's, or ''."""
         kinds = {"bool": "a boolean (true or false)", "integer": "an integer", "double": "a number",
                  "string": "a string"}
@@ -288,7 +288,7 @@ def flatten(tree: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
     return flat
 
 
-def section_values(data: Any) -> dict[str, Any]:  # noqa: ANN401 -- parsed YAML
+def section_values(data: Any) -> dict[str, Any]:
     """The node's parameters in a parsed params file: ``/**``, then its own name's section on top."""
     values: dict[str, Any] = {}
     for node_name in ("/**", NODE_NAME, f"/{NODE_NAME}"):

@@ -145,7 +145,7 @@ def _offline_command(guidance: Guidance, rec: Record, out: OutputBag | None, tic
     _write(out, "bank_command", tick_ns, conversions.bank_command(cmd, conversions.to_stamp(now), frame))
 
 
-def _diagnostics(name: str, g: Guidance, now: float) -> Any:  # noqa: ANN401 -- an rclpy message
+def _diagnostics(name: str, g: Guidance, now: float) -> Any:
     return conversions.diagnostics(name, conversions.to_stamp(now), g.command(now, commit=False), g.last_attempt,
                                    g.input_age(now), g.rejections, g.last_rejection, *g.diagnostic_values(now))
 
@@ -328,7 +328,7 @@ def report_and_print(rec: Record, settings: Settings, ns: argparse.Namespace, so
         try:
             replay_report(rec, settings.guidance, ns.report, f"replay of {Path(ns.input).name} ({summary['mode']})")
             summary["report"] = ns.report
-        except Exception as err:  # noqa: BLE001 -- whatever failed, the summary of the whole replay is printed
+        except Exception as err:
             error = f"cannot write the report {ns.report}: {type(err).__name__}: {err}"
     if ns.json:
         print(json.dumps(summary, indent=2))
@@ -384,7 +384,7 @@ def _collect(link: Link, rec: Record) -> None:
     rec.commands.extend((conversions.to_seconds(m.header.stamp), m.bank_angle, m.status) for m in link.commands)
 
 
-def _drive(lock: LockStep, source: Any, rec: Record, rate: float,  # noqa: ANN401
+def _drive(lock: LockStep, source: Any, rec: Record, rate: float,
            progress: Callable[[int, int], None] | None) -> None:
     lock.wait_ready()
     start_real, t0 = time.monotonic(), None

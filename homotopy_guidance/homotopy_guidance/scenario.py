@@ -169,7 +169,7 @@ def scenario_path(name: str) -> Path:
     return path
 
 
-def _numbers(section: Any, keys: tuple[str, ...], what: str, required: bool = False) -> dict[str, float]:  # noqa: ANN401
+def _numbers(section: Any, keys: tuple[str, ...], what: str, required: bool = False) -> dict[str, float]:
     """The numbers of a mapping with only ``keys`` (all of them if ``required``); ValueError otherwise."""
     section = section or {}
     if not isinstance(section, Mapping):
@@ -186,7 +186,7 @@ def _numbers(section: Any, keys: tuple[str, ...], what: str, required: bool = Fa
     return values
 
 
-def _aircraft(section: Any) -> tuple[dict[str, float], dict[str, ModelEntry]]:  # noqa: ANN401
+def _aircraft(section: Any) -> tuple[dict[str, float], dict[str, ModelEntry]]:
     """(point-mass options, JSBSim entries) of the ``aircraft`` section."""
     section = section or {}
     if not isinstance(section, Mapping) or set(section) - {"point_mass", "jsbsim"}:
@@ -201,7 +201,7 @@ def _aircraft(section: Any) -> tuple[dict[str, float], dict[str, ModelEntry]]:  
     return point_mass, entries
 
 
-def _sensors(section: Any) -> Sensors:  # noqa: ANN401
+def _sensors(section: Any) -> Sensors:
     values = _numbers(section, tuple(f.name for f in fields(Sensors)), "sensors")
     sensors = Sensors(**{k: int(v) if k == "seed" else v for k, v in values.items()})
     if sensors.invalid_reason():
@@ -209,7 +209,7 @@ def _sensors(section: Any) -> Sensors:  # noqa: ANN401
     return sensors
 
 
-def _wind(section: Any) -> tuple[tuple[float, float], Gusts]:  # noqa: ANN401
+def _wind(section: Any) -> tuple[tuple[float, float], Gusts]:
     """(constant wind, gusts) of the ``wind`` section."""
     w = _numbers(section, ("east", "north", "gust_rms", "gust_seed"), "wind")
     gusts = Gusts(w.get("gust_rms", 0.0), int(w.get("gust_seed", 0)))

@@ -589,7 +589,7 @@ class Model:
     """Guidance parameters the sim set (schema names)."""
 
 
-def jsbsim_aircraft(name: str, root: str | None, entry: ModelEntry | None) -> Any:  # noqa: ANN401
+def jsbsim_aircraft(name: str, root: str | None, entry: ModelEntry | None) -> Any:
     """A JSBSimAircraft (ScenarioError for an unknown model or a missing jsbsim wheel)."""
     try:
         from homotopy_guidance.jsbsim_aircraft import JSBSimAircraft
@@ -760,7 +760,7 @@ def run(model: Model, ns: argparse.Namespace, progress: SimProgress | None = Non
             stop_node(proc)
 
 
-def self_test(aircraft: Any, quiet: bool) -> int:  # noqa: ANN401 -- a JSBSimAircraft
+def self_test(aircraft: Any, quiet: bool) -> int:
     """Print the 20 deg bank step responses (right and left) against the bar; 0 if both meet it."""
     ok = True
     print(f"{aircraft.name}: 20 deg bank step from wings level at {aircraft.glide_speed:g} m/s, 600 m "
@@ -796,7 +796,7 @@ def write_outputs(flight: Flight, model: Model, ns: argparse.Namespace, r: dict[
         try:
             write()
             r[key] = path
-        except Exception as err:  # noqa: BLE001 -- whatever failed, the result of the flight is printed
+        except Exception as err:
             errors.append(f"cannot write the {key} {path}: {type(err).__name__}: {err}")
     return errors
 

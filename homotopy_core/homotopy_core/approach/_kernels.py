@@ -32,7 +32,7 @@ STEPS, NEWTON, BUDGET = 0, 1, 2
 
 
 @numba.njit(cache=True, nogil=True)
-def residual(z, bc, h, con, f) -> None:  # noqa: ANN001 (numba signature)
+def residual(z, bc, h, con, f) -> None:
     """f(z) of :func:`homotopy_core.reference.discretisation.residual`, compiled, into ``f``.
 
     ``bc`` = (kappa0, psi0, x0, y0), shape (4,); ``con`` the limits (homotopy_core.approach._limits);
@@ -55,7 +55,7 @@ def residual(z, bc, h, con, f) -> None:  # noqa: ANN001 (numba signature)
 
 
 @numba.njit(cache=True, nogil=True)
-def _rates(z, j, lam3, lam4, con, out) -> None:  # noqa: ANN001
+def _rates(z, j, lam3, lam4, con, out) -> None:
     """Right-hand sides of the six node ODEs at node j (discretisation's docstring, with the limits)."""
     o = NODE_VARS * j
     s, c = np.sin(z[o + PSI]), np.cos(z[o + PSI])
@@ -68,7 +68,7 @@ def _rates(z, j, lam3, lam4, con, out) -> None:  # noqa: ANN001
 
 
 @numba.njit(cache=True, nogil=True)
-def straight_line(kappa0, psi0, x0, y0, bump, nodes) -> np.ndarray:  # noqa: ANN001
+def straight_line(kappa0, psi0, x0, y0, bump, nodes) -> np.ndarray:
     """z of the seed's straight line: states linear from their initial values to 0, costates 0.
 
     The heading also gets ``bump sin(pi s)``, s = 1 - r / rF (see approach.HEADING_BUMP).
@@ -86,7 +86,7 @@ def straight_line(kappa0, psi0, x0, y0, bump, nodes) -> np.ndarray:  # noqa: ANN
 
 
 @numba.njit(cache=True, nogil=True)
-def estimate_costates(z, h) -> int:  # noqa: ANN001
+def estimate_costates(z, h) -> int:
     """Overwrite z's costates with the least-squares estimate for its kappa and psi (Eq. 17).
 
     Returns SOLVED, SINGULAR_BAND or SINGULAR_SCHUR (z is left unchanged on failure).
@@ -112,7 +112,7 @@ def estimate_costates(z, h) -> int:  # noqa: ANN001
 
 
 @numba.njit(cache=True, nogil=True)
-def costate_least_squares(psi, kappa, h, ab, rhs, piv, out) -> int:  # noqa: ANN001
+def costate_least_squares(psi, kappa, h, ab, rhs, piv, out) -> int:
     """Least-squares costates for given states (seed Eq. 16-17), via normal equations.
 
     Unknowns a = (lam1_0, lam2_0, ..., lam1_N, lam2_N) and g = (lam3, lam4). Per interval
@@ -196,7 +196,7 @@ def costate_least_squares(psi, kappa, h, ab, rhs, piv, out) -> int:  # noqa: ANN
 
 
 @numba.njit(cache=True, nogil=True)
-def homotopy(z, bc, h, con, ctl, tol, history) -> tuple:  # noqa: ANN001
+def homotopy(z, bc, h, con, ctl, tol, history) -> tuple:
     """The seed's Eq. 15 by RK4, dz/dalpha = J(z)^-1 (-f(z0)), then Newton until ``tol``, in place.
 
     The same scheme as :func:`homotopy_core.direct.method.rk4_step`, specialised to the approach
@@ -250,7 +250,7 @@ def homotopy(z, bc, h, con, ctl, tol, history) -> tuple:  # noqa: ANN001
 
 
 @numba.njit(cache=True, nogil=True)
-def homotopy_unpacked(z, bc, rf, con, ctl, tol, history) -> tuple:  # noqa: ANN001
+def homotopy_unpacked(z, bc, rf, con, ctl, tol, history) -> tuple:
     """:func:`homotopy` then :func:`unpack` in one call: (code, solves, fallbacks, alpha, unpacked)."""
     nodes = (z.shape[0] - N_GLOBAL) // NODE_VARS - 1
     code, solves, fallbacks, f, alpha = homotopy(z, bc, rf / nodes, con, ctl, tol, history)
@@ -258,7 +258,7 @@ def homotopy_unpacked(z, bc, rf, con, ctl, tol, history) -> tuple:  # noqa: ANN0
 
 
 @numba.njit(cache=True, nogil=True)
-def solve_from_line(bc, bump, rf, nodes, con, ctl, tol, history) -> tuple:  # noqa: ANN001
+def solve_from_line(bc, bump, rf, nodes, con, ctl, tol, history) -> tuple:
     """A cold start in one call: :func:`straight_line`, :func:`estimate_costates`, :func:`homotopy_unpacked`.
 
     One compiled call instead of three steps with Python between them: a solve that runs
@@ -284,7 +284,7 @@ def solve_from_line(bc, bump, rf, nodes, con, ctl, tol, history) -> tuple:  # no
 
 
 @numba.njit(cache=True, nogil=True)
-def unpack(z, f, rf, con) -> tuple:  # noqa: ANN001
+def unpack(z, f, rf, con) -> tuple:
     """Result arrays of an iterate: (r, kappa, psi, x, y, u, lam, bc_error, cost, |f|_max).
 
     Node arrays have shape (N + 1,), lam (N + 1, 4) (lam3, lam4 repeated), bc_error (8,)
@@ -309,7 +309,7 @@ def unpack(z, f, rf, con) -> tuple:  # noqa: ANN001
 
 
 @numba.njit(cache=True, nogil=True)
-def _max_abs(f) -> float:  # noqa: ANN001
+def _max_abs(f) -> float:
     """max |f|, inf if any entry is not finite."""
     m = 0.0
     for v in f:
@@ -327,13 +327,13 @@ def _scratch(nodes: int) -> tuple:
 
 
 @numba.njit(cache=True, nogil=True)
-def _limited(con) -> bool:  # noqa: ANN001
+def _limited(con) -> bool:
     """Whether the limits are inside the conditions (a barrier or a saturation)."""
     return con[0] < np.inf or con[2] < np.inf
 
 
 @numba.njit(cache=True, nogil=True)
-def _solve_at(z, step, c, con, b, h, work, scratch, out, counts) -> int:  # noqa: ANN001
+def _solve_at(z, step, c, con, b, h, work, scratch, out, counts) -> int:
     """Solve J(z + c step) out = b (one counted linear solve); J needs psi, lam3, lam4 and, with
     limits, the nodes' coefficients from kappa and lam1 of that point."""
     n_unk = z.shape[0]
@@ -354,7 +354,7 @@ def _solve_at(z, step, c, con, b, h, work, scratch, out, counts) -> int:  # noqa
 
 
 @numba.njit(cache=True, nogil=True)
-def _in_domain(z, step, c, con) -> bool:  # noqa: ANN001
+def _in_domain(z, step, c, con) -> bool:
     """Whether z + c step is finite and (with a bank barrier) has every |kappa| < K."""
     test = 0.0  # v - v is 0 for a finite v, nan otherwise (branch-free)
     for j in range(z.shape[0]):
@@ -371,7 +371,7 @@ def _in_domain(z, step, c, con) -> bool:  # noqa: ANN001
 
 
 @numba.njit(cache=True, nogil=True)
-def _rk4_step(z, minus_f0, dalpha, con, h, work, scratch, k, out, counts) -> int:  # noqa: ANN001
+def _rk4_step(z, minus_f0, dalpha, con, h, work, scratch, k, out, counts) -> int:
     """One RK4 step of dz/dalpha = J(z)^-1 (-f0) into ``out``; NON_FINITE if the result (or, with a
     bank barrier, a stage point) is not finite or leaves the barrier's domain, else the linear solves' code."""
     zero = scratch[3]
@@ -395,7 +395,7 @@ def _rk4_step(z, minus_f0, dalpha, con, h, work, scratch, k, out, counts) -> int
 
 
 @numba.njit(cache=True, nogil=True)
-def _continuation(z, bc, h, con, ctl, work, history, f, counts) -> tuple:  # noqa: ANN001
+def _continuation(z, bc, h, con, ctl, work, history, f, counts) -> tuple:
     """The RK4 part of :func:`homotopy` (f is scratch for -f(z0)); (code, alpha reached)."""
     n_unk = z.shape[0]
     nodes = (n_unk - N_GLOBAL) // NODE_VARS - 1
@@ -432,7 +432,7 @@ def _continuation(z, bc, h, con, ctl, work, history, f, counts) -> tuple:  # noq
 
 
 @numba.njit(cache=True, nogil=True)
-def _newton_step(z, f, h, con, work, scratch, counts) -> int:  # noqa: ANN001
+def _newton_step(z, f, h, con, work, scratch, counts) -> int:
     """z += t J(z)^-1 (-f), f = f(z) given (overwritten); t = 1, halved while z would leave the barrier."""
     n_unk = z.shape[0]
     for j in range(f.shape[0]):
@@ -454,7 +454,7 @@ def _newton_step(z, f, h, con, work, scratch, counts) -> int:  # noqa: ANN001
 
 
 @numba.njit(cache=True, nogil=True)
-def _store_path(z, nodes, out) -> None:  # noqa: ANN001
+def _store_path(z, nodes, out) -> None:
     for j in range(nodes + 1):
         out[0, j] = z[NODE_VARS * j + X]
         out[1, j] = z[NODE_VARS * j + Y]
