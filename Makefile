@@ -51,7 +51,7 @@ test: setup
 	exit $$rc
 
 lint: setup
-	$(ACTIVATE) && ruff check homotopy_core homotopy_guidance tests ros2_ws
+	$(ACTIVATE) && ruff check homotopy_core homotopy_guidance tests bench ros2_ws
 
 # Benchmarks (issue 6): homotopy_core vs CasADi + IPOPT vs scipy solve_bvp, written to
 # docs/benchmarks.md and docs/benchmarks.png (tables also printed). casadi is homotopy_core's
@@ -70,7 +70,7 @@ bench: setup
 # finds it), RSS and missed bank_command periods; writes docs/soak.md. Several minutes.
 soak: setup
 	mkdir -p build
-	$(ACTIVATE) && python bench/soak.py --out docs/soak.md
+	$(ACTIVATE) && python -m homotopy_guidance.soak --out docs/soak.md
 
 # JSBSim: every bundled scenario flown engine out on the c172p and the c182 (homotopy_guidance_sim
 # --model jsbsim:NAME, lock-step with the node), a wind and a sensor-noise flight; writes

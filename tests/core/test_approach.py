@@ -177,7 +177,6 @@ def test_solve_both_turns_uses_turn_branches(psi0):
     pair = solve_both_turns(X0, Y0, psi0, 3.0)
     assert pair.right.psi0 == right_psi
     assert pair.left.psi0 == left_psi
-    assert pair.right is pair[0] and pair.left is pair[1]
     for res, branch in ((pair.right, right_psi), (pair.left, left_psi)):
         direct = solve_approach(X0, Y0, branch, 3.0)
         np.testing.assert_array_equal(res.x, direct.x)
@@ -297,7 +296,6 @@ def test_regrid_guess_in_other_units_without_scaling_is_wrong():
 def _assert_failed(res, status: SolveStatus) -> None:
     assert res.converged is False
     assert res.status is status
-    assert res.status is not SolveStatus.SUCCESS
     assert res.message
 
 

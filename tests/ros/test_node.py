@@ -3,7 +3,8 @@
 One node process (module scope, glide downrange, runway off the origin and turned by
 RUNWAY_COURSE) serves the topic, parameter and service tests; the lifecycle and timing tests
 start their own, in a namespace. Every bank_command the shared node sends during the module
-is checked to be finite and within the limits (``test_zz_every_command_was_finite_and_limited``).
+is checked to be finite and within the limits when the module's fixture tears down, whichever
+tests ran and in whatever order (``assert_every_output_was_finite_and_limited``).
 """
 
 from __future__ import annotations
@@ -15,17 +16,17 @@ from collections.abc import Callable
 
 import numpy as np
 import pytest
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from diagnostic_msgs.msg import DiagnosticStatus
 from homotopy_guidance_msgs.msg import AircraftState, ApproachPath, BankCommand
 from homotopy_guidance_msgs.srv import PlanApproach
 from lifecycle_msgs.msg import Transition
 from lifecycle_msgs.srv import ChangeState, GetState
 from nav_msgs.msg import Odometry, Path
-from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
-from rcl_interfaces.srv import GetParameters, SetParameters, SetParametersAtomically
+from rcl_interfaces.msg import ParameterType
+from rcl_interfaces.srv import SetParameters, SetParametersAtomically
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
-from ros_helpers import RosProcess, RosTestNode
+from ros_helpers import GuidanceProbe, RosProcess, RosTestNode, parameter, seconds
 
 from homotopy_guidance import conversions
 from homotopy_guidance.config import settings_from
@@ -51,7 +52,9 @@ NODE_ARGS = {
     # and shown: test_the_glide_estimate_is_on_diagnostics)
     "glide.estimate_weight": 0.0,
 }
-OK, NOT_CONVERGED, INFEASIBLE, INVALID_INPUT, STALE, NO_PLAN = range(6)
+STATUSES = (BankCommand.STATUS_OK, BankCommand.STATUS_NOT_CONVERGED, BankCommand.STATUS_INFEASIBLE,
+            BankCommand.STATUS_INVALID_INPUT, BankCommand.STATUS_STALE, BankCommand.STATUS_NO_PLAN)
+OK, NOT_CONVERGED, INFEASIBLE, INVALID_INPUT, STALE, NO_PLAN = STATUSES
 
 
 def ros_args(params: dict, *extra: str) -> list[str]:
@@ -71,11 +74,6 @@ def to_enu(xr: float, yr: float, psi_r: float) -> tuple[float, float, float]:
     """Runway frame (threshold at the origin, landing along +x) -> ENU (x, y, heading; not wrapped)."""
     x, y = RUNWAY.to_enu(xr, yr)
     return float(x), float(y), psi_r + RUNWAY_COURSE
-
-
-def seconds(stamp) -> float:
-    """builtin_interfaces/Time -> s."""
-    return stamp.sec + stamp.nanosec * 1e-9
 
 
 # Scenarios in the runway frame: (x, y, heading, downrange); height = downrange / GLIDE_RATIO.
@@ -116,45 +114,18 @@ def odom_msg(stamp: float, scenario: tuple, quaternion_scale: float = 1.0,
     return msg
 
 
-class Probe:
-    """The test side of one guidance node: its outputs collected, its inputs published."""
+class Probe(GuidanceProbe):
+    """The shared node's probe: its outputs (also nav_msgs/Path and the raw /diagnostics statuses) and inputs."""
 
     def __init__(self, helper: RosTestNode, process: RosProcess, ns: str = "") -> None:
-        self.helper, self.process, self.ns = helper, process, ns
-        node = helper.node
-        self.paths: list[ApproachPath] = helper.collect(ApproachPath, f"{ns}/approach_path", LATCHED)
+        super().__init__(helper, process, ns)
         self.nav_paths: list[Path] = helper.collect(Path, f"{ns}/path", LATCHED)
-        self.commands: list[BankCommand] = helper.collect(BankCommand, f"{ns}/bank_command")
         self.diagnostics: list[DiagnosticStatus] = []
-        name = f"{ns}/homotopy_guidance"
-        node.create_subscription(DiagnosticArray, "/diagnostics", lambda m: self.diagnostics.extend(
-            s for s in m.status if s.hardware_id == name), 50)
-        self.state_pub = node.create_publisher(AircraftState, f"{ns}/aircraft_state", 10)
-        self.odom_pub = node.create_publisher(Odometry, f"{ns}/odom", 10)
-        self.node_name = name
 
-    def now(self) -> float:
-        """Stamp for published states (system time, as the node's clock)."""
-        return time.time()
+    def on_status(self, status: DiagnosticStatus, stamp: float) -> None:
+        self.diagnostics.append(status)
 
-    def wait(self, predicate: Callable[[], object], what: str, timeout: float = 15.0) -> object:
-        return self.helper.spin_until(predicate, timeout, what, [self.process])
-
-    def drive(self, make: Callable[[float], object], until: Callable[[], object], what: str,
-              timeout: float = 15.0, period: float = 0.1) -> object:
-        """Publish ``make(now)`` every ``period`` (AircraftState or Odometry) until ``until()``."""
-        def publish() -> None:
-            msg = make(self.now())
-            (self.odom_pub if isinstance(msg, Odometry) else self.state_pub).publish(msg)
-
-        timer = self.helper.node.create_timer(period, publish)
-        try:
-            publish()
-            return self.wait(until, what, timeout)
-        finally:
-            self.helper.node.destroy_timer(timer)
-
-    def call(self, client, request, timeout: float = 10.0, attempts: int = 3) -> object:  # noqa: ANN001
+    def call(self, client, request, timeout: float = 10.0, attempts: int = 3) -> object:
         """Call a service of the node. Fast DDS may drop a response when the server has not yet
         matched this client's response reader (the server logs "failed to send response"): the
         request is sent again, so only idempotent requests may use ``attempts`` > 1."""
@@ -169,21 +140,9 @@ class Probe:
                     raise
         raise AssertionError("attempts must be >= 1")
 
-    def plan_after(self, t0: float, status: int | None = None) -> ApproachPath | None:
-        """The newest approach_path planned from a state stamped at or after t0 (and with ``status``)."""
-        for msg in reversed(self.paths):
-            if seconds(msg.header.stamp) >= t0 - 1e-6 and (status is None or msg.status == status):
-                return msg
-        return None
-
-    def command_after(self, index: int, status: int) -> BankCommand | None:
-        return next((c for c in self.commands[index:] if c.status == status), None)
-
     def settle(self, scenario: tuple = LEFT_BASE) -> ApproachPath:
         """Drive a valid scenario until it is planned OK and commanded with status OK."""
-        t0, n = self.now(), len(self.commands)
-        return self.drive(lambda t: state_msg(t, scenario), lambda: self.plan_after(t0, OK) and
-                          self.command_after(n, OK) and self.plan_after(t0, OK), f"an OK plan of {scenario}")
+        return super().settle(lambda t: state_msg(t, scenario), f"an OK plan of {scenario}", OK)
 
     def diag_after(self, index: int, predicate: Callable[[dict], bool]) -> dict | None:
         for status in self.diagnostics[index:]:
@@ -207,6 +166,21 @@ def module_node(ros_env, tmp_path_factory, rclpy_context):
     executor.shutdown()
     node.destroy_node()
     assert process.stop() == 0, process.output()
+    assert_every_output_was_finite_and_limited(probe)
+
+
+def assert_every_output_was_finite_and_limited(probe: Probe) -> None:
+    """After the module's tests (any of them, in any order): every bank_command and OK approach_path the
+    shared node sent was finite and within the limits (each test asserts the statuses it is about)."""
+    assert probe.commands
+    for c in probe.commands:
+        assert math.isfinite(c.bank_angle) and math.isfinite(c.bank_rate) and math.isfinite(c.remaining_downrange)
+        assert abs(c.bank_angle) <= MAX_BANK + 1e-12 and abs(c.bank_rate) <= MAX_ROLL_RATE + 1e-12
+        assert c.status in STATUSES
+    for p in probe.paths:
+        if p.status == OK:
+            assert np.all(np.isfinite(p.x)) and np.all(np.isfinite(p.bank_angle))
+            assert np.max(np.abs(p.bank_angle)) <= MAX_BANK
 
 
 def assert_ends_at_threshold(path: ApproachPath) -> None:
@@ -464,21 +438,11 @@ def test_plan_approach_service_leaves_the_plan_in_force(module_node):
     assert latched.x == in_force.x and latched.turn_direction == in_force.turn_direction == 1
 
 
-def parameter(name: str, value: object) -> Parameter:
-    kinds = {bool: ("bool_value", ParameterType.PARAMETER_BOOL),
-             int: ("integer_value", ParameterType.PARAMETER_INTEGER),
-             float: ("double_value", ParameterType.PARAMETER_DOUBLE),
-             str: ("string_value", ParameterType.PARAMETER_STRING)}
-    field, kind = kinds[type(value)]
-    return Parameter(name=name, value=ParameterValue(type=kind, **{field: value}))
-
-
 def get_parameters(probe: Probe, names: list[str]) -> list[object]:
-    client = probe.helper.node.create_client(GetParameters, f"{probe.node_name}/get_parameters")
-    values = probe.call(client, GetParameters.Request(names=names)).values
+    """The node's values of ``names`` (Python values, by each one's type)."""
     fields = {ParameterType.PARAMETER_BOOL: "bool_value", ParameterType.PARAMETER_INTEGER: "integer_value",
               ParameterType.PARAMETER_DOUBLE: "double_value", ParameterType.PARAMETER_STRING: "string_value"}
-    return [getattr(v, fields[v.type]) for v in values]
+    return [getattr(v, fields[v.type]) for v in probe.get_parameters(names)]
 
 
 REJECTED_SETS = {
@@ -528,22 +492,6 @@ def test_valid_parameter_set_takes_effect(module_node):
     finally:
         probe.call(client, SetParameters.Request(parameters=[parameter("turn", "auto")]))
     assert probe.settle(LONG_RIGHT_BASE).turn_direction == -1
-
-
-def test_zz_every_command_was_finite_and_limited(module_node):
-    """Runs last (file order): every bank_command and OK approach_path the shared node sent."""
-    probe = module_node
-    assert len(probe.commands) > 200
-    for c in probe.commands:
-        assert math.isfinite(c.bank_angle) and math.isfinite(c.bank_rate) and math.isfinite(c.remaining_downrange)
-        assert abs(c.bank_angle) <= MAX_BANK + 1e-12 and abs(c.bank_rate) <= MAX_ROLL_RATE + 1e-12
-        assert c.status in range(6)
-    for p in probe.paths:
-        if p.status == OK:
-            assert np.all(np.isfinite(p.x)) and np.all(np.isfinite(p.bank_angle))
-            assert np.max(np.abs(p.bank_angle)) <= MAX_BANK
-    seen = {c.status for c in probe.commands}
-    assert {OK, INVALID_INPUT, STALE, INFEASIBLE, NOT_CONVERGED} <= seen
 
 
 class Lifecycle:

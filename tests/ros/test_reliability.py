@@ -23,7 +23,6 @@ Every phase has a message count (asserted to have been sent) and a time budget (
 from __future__ import annotations
 
 import math
-import sys
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -31,26 +30,21 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from diagnostic_msgs.msg import DiagnosticStatus
 from homotopy_guidance_msgs.msg import AircraftState, ApproachPath, BankCommand
 from lifecycle_msgs.msg import Transition
 from lifecycle_msgs.srv import ChangeState, GetState
 from nav_msgs.msg import Odometry
-from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
-from rcl_interfaces.srv import GetParameters, SetParameters, SetParametersAtomically
-from ros_helpers import RosProcess, RosTestNode
+from rcl_interfaces.srv import SetParameters, SetParametersAtomically
+from ros_helpers import GuidanceProbe, RosProcess, RosTestNode, parameter, seconds
 
 import homotopy_core as hc
-
-REPO = Path(__file__).resolve().parents[2]
-sys.path.insert(0, str(REPO / "bench"))
-import soak  # noqa: E402 -- bench/soak.py: the long soak; its Driver runs the short one here
-
-from homotopy_guidance.config import GuidanceConfig  # noqa: E402
-from homotopy_guidance.conversions import odometry_to_sample  # noqa: E402
-from homotopy_guidance.params import PARAMS  # noqa: E402
-from homotopy_guidance.planner import Planner, StateSample, Status  # noqa: E402
-from homotopy_guidance.qos import qos_profile_latched  # noqa: E402
+from homotopy_guidance import soak  # the long soak (make soak); its Driver runs the short one here
+from homotopy_guidance.config import GuidanceConfig
+from homotopy_guidance.conversions import odometry_to_sample
+from homotopy_guidance.params import PARAMS
+from homotopy_guidance.planner import Planner, StateSample, Status
+from homotopy_guidance.qos import qos_profile_latched
 
 CFG = soak.CFG
 RUNWAY_X, RUNWAY_Y, RUNWAY_COURSE = CFG.threshold.x, CFG.threshold.y, CFG.threshold.course
@@ -58,7 +52,9 @@ ELEVATION, ENVELOPE = CFG.runway_elevation, CFG.envelope_radius
 INPUT_TIMEOUT, COMMAND_RATE = soak.SETTINGS.input_timeout, soak.COMMAND_RATE
 MAX_BANK, MAX_ROLL_RATE, GLIDE_RATIO = soak.MAX_BANK, soak.MAX_ROLL_RATE, soak.GLIDE_RATIO
 NODE_NAME = "/homotopy_guidance"
-OK, NOT_CONVERGED, INFEASIBLE, INVALID_INPUT, STALE, NO_PLAN = range(6)
+OK, NOT_CONVERGED, INFEASIBLE, INVALID_INPUT, STALE, NO_PLAN = (
+    BankCommand.STATUS_OK, BankCommand.STATUS_NOT_CONVERGED, BankCommand.STATUS_INFEASIBLE,
+    BankCommand.STATUS_INVALID_INPUT, BankCommand.STATUS_STALE, BankCommand.STATUS_NO_PLAN)
 LEFT_BASE = soak.LEFT_BASE
 RIGHT_BASE = (0.0, -4000.0, math.pi, 9000.0)
 STRAIGHT_IN = (-6000.0, 0.0, 0.0, 6500.0)
@@ -70,11 +66,6 @@ VALID = (LEFT_BASE, RIGHT_BASE, STRAIGHT_IN, CROSSING)
 HOSTILE = (math.nan, math.inf, -math.inf, 1e300, -1e300, 5e-324, -5e-324, 0.0, -0.0, 1e154, 1e-300)
 """Values put in float fields: NaN, infinities, huge (1e154: its square overflows in the bank conversion), denormal."""
 SEED = 20261214
-
-
-def seconds(stamp) -> float:
-    """builtin_interfaces/Time -> s."""
-    return stamp.sec + stamp.nanosec * 1e-9
 
 
 def state_msg(t: float, scenario: tuple = LEFT_BASE, frame_id: str = "map") -> AircraftState:
@@ -106,71 +97,42 @@ def assert_ends_at_threshold(path: ApproachPath) -> None:
 # --- the probe ----------------------------------------------------------------------------
 
 
-class Probe:
-    """Everything the node sends (approach_path, bank_command, its /diagnostics) and publishers to it."""
+class Probe(GuidanceProbe):
+    """The node's outputs, its /diagnostics as dicts (values, level, message, stamp) with its rejection
+    counter and reasons, and publishers to it."""
 
     def __init__(self, helper: RosTestNode, process: RosProcess, ns: str = "") -> None:
-        self.helper, self.process, self.ns, node = helper, process, ns, helper.node
-        self.name = f"{ns}{NODE_NAME}"
-        self.paths: list[ApproachPath] = helper.collect(ApproachPath, f"{ns}/approach_path", qos_profile_latched())
-        self.commands: list[BankCommand] = helper.collect(BankCommand, f"{ns}/bank_command", 100)
+        super().__init__(helper, process, ns, command_depth=100)
         self.diagnostics: list[dict] = []
         self.rejections = -1
         self.reason_at: dict[int, str] = {}
         """rejections count -> last rejection reason, from the first diagnostics message with that count."""
         self.reasons_seen: set[str] = set()
-        node.create_subscription(DiagnosticArray, "/diagnostics", self._on_diagnostics, 1000)
-        self.state_pub = node.create_publisher(AircraftState, f"{ns}/aircraft_state", 10)
-        self.odom_pub = node.create_publisher(Odometry, f"{ns}/odom", 10)
 
-    def _on_diagnostics(self, msg: DiagnosticArray) -> None:
-        """Keep this node's statuses (values, level, message, stamp) and its rejection counter."""
-        for status in msg.status:
-            if status.hardware_id != self.name:
-                continue
-            values = {kv.key: kv.value for kv in status.values}
-            values["level"], values["message"] = status.level, status.message
-            values["stamp"] = seconds(msg.header.stamp)
-            self.diagnostics.append(values)
-            count = int(values["rejections"])
-            self.rejections = max(self.rejections, count)
-            self.reason_at.setdefault(count, values["last rejection"])
-            self.reasons_seen.add(values["last rejection"])
-
-    def publish(self, msg: AircraftState | Odometry) -> None:
-        """To aircraft_state or odom, by type."""
-        (self.odom_pub if isinstance(msg, Odometry) else self.state_pub).publish(msg)
-
-    def wait(self, predicate: Callable[[], object], what: str, timeout: float = 15.0) -> object:
-        """Spin until ``predicate()``; fails after ``timeout`` or if the node dies."""
-        return self.helper.spin_until(predicate, timeout, what, [self.process])
+    def on_status(self, status: DiagnosticStatus, stamp: float) -> None:
+        values = {kv.key: kv.value for kv in status.values}
+        values["level"], values["message"], values["stamp"] = status.level, status.message, stamp
+        self.diagnostics.append(values)
+        count = int(values["rejections"])
+        self.rejections = max(self.rejections, count)
+        self.reason_at.setdefault(count, values["last rejection"])
+        self.reasons_seen.add(values["last rejection"])
 
     def drive(self, make: Callable[[float], object], until: Callable[[], object], what: str,
               timeout: float = 15.0, period: float = 0.05) -> object:
-        """Publish ``make(time.time())`` every ``period`` until ``until()`` is truthy."""
-        timer = self.helper.node.create_timer(period, lambda: self.publish(make(time.time())))
-        try:
-            self.publish(make(time.time()))
-            return self.wait(until, what, timeout)
-        finally:
-            self.helper.node.destroy_timer(timer)
+        return super().drive(make, until, what, timeout, period)
 
     def plan_after(self, t0: float, status: int | None = OK) -> ApproachPath | None:
-        """Newest approach_path planned from a state stamped at or after t0 (with ``status``)."""
-        for msg in reversed(self.paths):
-            if seconds(msg.header.stamp) >= t0 - 1e-6 and (status is None or msg.status == status):
-                return msg
-        return None
+        """Newest approach_path planned from a state stamped at or after t0 (by default OK)."""
+        return super().plan_after(t0, status)
 
     def settle(self, scenario: tuple = LEFT_BASE) -> ApproachPath:
         """Drive a valid scenario until it is planned OK and commanded OK; the plan."""
-        t0, n = time.time(), len(self.commands)
-        return self.drive(lambda t: state_msg(t, scenario), lambda: self.plan_after(t0) and any(
-            c.status == OK for c in self.commands[n:]) and self.plan_after(t0), f"an OK plan of {scenario}")
+        return super().settle(lambda t: state_msg(t, scenario), f"an OK plan of {scenario}", OK)
 
     def lifecycle_state(self) -> str:
         """Label of the node's lifecycle state (~/get_state)."""
-        client = self.helper.node.create_client(GetState, f"{self.name}/get_state")
+        client = self.helper.node.create_client(GetState, f"{self.node_name}/get_state")
         try:
             return self.helper.call(client, GetState.Request(), processes=[self.process]).current_state.label
         finally:
@@ -586,17 +548,6 @@ ALL_NAMES = sorted(p.name for p in PARAMS)
 PARAM_SETS = 80
 
 
-def parameter(name: str, value: object) -> Parameter:
-    """rcl_interfaces/Parameter of a Python value (its type is the parameter's)."""
-    kinds = {bool: ("bool_value", ParameterType.PARAMETER_BOOL),
-             int: ("integer_value", ParameterType.PARAMETER_INTEGER),
-             float: ("double_value", ParameterType.PARAMETER_DOUBLE),
-             str: ("string_value", ParameterType.PARAMETER_STRING),
-             list: ("double_array_value", ParameterType.PARAMETER_DOUBLE_ARRAY)}
-    attr, kind = kinds[type(value)]
-    return Parameter(name=name, value=ParameterValue(type=kind, **{attr: value}))
-
-
 def bad_parameter(rng: np.random.Generator) -> tuple[str, object]:
     """One (name, value) the node must refuse: out of range, NaN/inf, wrong type, unknown, frozen, inconsistent."""
     kind = int(rng.integers(8))
@@ -622,9 +573,7 @@ def bad_parameter(rng: np.random.Generator) -> tuple[str, object]:
 
 def parameter_values(probe: Probe, names: list[str]) -> list:
     """The node's values of ``names`` through ~/get_parameters (type and every value field)."""
-    client = probe.helper.node.create_client(GetParameters, f"{NODE_NAME}/get_parameters")
-    values = probe.helper.call(client, GetParameters.Request(names=names), processes=[probe.process]).values
-    probe.helper.node.destroy_client(client)
+    values = probe.get_parameters(names)
     return [(v.type, v.bool_value, v.integer_value, repr(v.double_value), v.string_value) for v in values]  # nan == nan
 
 
@@ -869,7 +818,7 @@ def test_lifecycle_cycles_do_not_leak(spawn_ros, ros_node, tmp_path):
     process = spawn_ros("homotopy_guidance_node", *soak.node_args(soak.node_params(tmp_path), "/lc"), "-p",
                         "autostart:=false")
     p = Probe(ros_node, process, ns="/lc")
-    client = ros_node.node.create_client(ChangeState, f"{p.name}/change_state")
+    client = ros_node.node.create_client(ChangeState, f"{p.node_name}/change_state")
     assert p.lifecycle_state() == "unconfigured"
     assert "homotopy_guidance_node" in Path(f"/proc/{process.pid}/cmdline").read_text()
     for i in range(WARM_UP_CYCLES):
@@ -892,7 +841,7 @@ def test_lifecycle_cycles_do_not_leak(spawn_ros, ros_node, tmp_path):
 # --- short soak ---------------------------------------------------------------------------
 
 SOAK_MESSAGES, SOAK_RATE = 5000, 400.0
-"""5,000 states at 400 Hz (12.5 s): 20 times the command rate, 400 times the replan rate. bench/soak.py
+"""5,000 states at 400 Hz (12.5 s): 20 times the command rate, 400 times the replan rate. The long soak
 found 800 Hz sustained (100 % received) on this 2-core machine and 1600 Hz not (98.8 %); see
 docs/soak.md. (With rclpy's MultiThreadedExecutor the node sustained only ~100 Hz.)"""
 SOAK_RSS_GROWTH = 0.05

@@ -2,9 +2,9 @@
 
 Usage (inside ``source ros2_ws/activate``; ``make soak`` does both)::
 
-    python bench/soak.py [--messages 100000] [--out docs/soak.md]
+    python -m homotopy_guidance.soak [--messages 100000] [--out docs/soak.md]
 
-Spawns ``homotopy_guidance_node`` (the default parameters file, glide downrange) in its own
+Spawns ``homotopy_guidance_node`` (the installed parameters file, glide downrange) in its own
 DDS domain, makes a plan from an engine-out state abeam the runway, then:
 
 1. ramp: publishes ``aircraft_state`` at increasing rates for a few seconds each and keeps
@@ -38,13 +38,14 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
+from ament_index_python.packages import get_package_share_directory
 
 from homotopy_guidance.config import settings_from
 from homotopy_guidance.params import BY_FIELD, load_params_file, write_params_file
 from homotopy_guidance.processes import TOOL_DOMAINS, isolate_dds
 
-REPO = Path(__file__).resolve().parents[1]
-CONFIG = REPO / "homotopy_guidance" / "config" / "guidance.yaml"
+CONFIG = Path(get_package_share_directory("homotopy_guidance")) / "config" / "guidance.yaml"
+"""The deployed parameters file, as installed (source: homotopy_guidance/config/guidance.yaml)."""
 VALUES = {**load_params_file(CONFIG), BY_FIELD["downrange_mode"].name: "glide"}
 """The deployed parameters, with the downrange from the height (a state's own glide budget)."""
 SETTINGS = settings_from(VALUES)
@@ -381,8 +382,8 @@ def summary_lines(ramp_results: list[RunResult], soak: RunResult, command: str) 
         f"{os.cpu_count()} cores, Python {platform.python_version()}; node and publisher on the same machine.",
         "",
         f"Command: `{command}` (`make soak`). Node: `homotopy_guidance_node --ros-args --params-file "
-        f"{CONFIG.relative_to(REPO)}` with `{BY_FIELD['downrange_mode'].name}: glide`.",
-        "Method: see the docstring of `bench/soak.py` (tagged unknown-frame states measure delivery).",
+        f"homotopy_guidance/config/guidance.yaml` with `{BY_FIELD['downrange_mode'].name}: glide`.",
+        "Method: see the docstring of `homotopy_guidance/soak.py` (tagged unknown-frame states measure delivery).",
         "",
         "## Ramp (highest sustained rate)",
         "",
@@ -439,14 +440,14 @@ def main(argv: list[str] | None = None) -> int:
     """``make soak``: ramp, soak, report; exit status 1 if a bound is exceeded."""
     parser = argparse.ArgumentParser(description=__doc__.split("\n", 1)[0])
     parser.add_argument("--messages", type=int, default=100_000)
-    parser.add_argument("--out", type=Path, default=REPO / "docs" / "soak.md")
+    parser.add_argument("--out", type=Path, default=Path("docs") / "soak.md")
     parser.add_argument("--rate", type=float, default=0.0, help="skip the ramp: soak at this rate (Hz)")
     args = parser.parse_args(argv)
     env = isolated_env()
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
 
-    build = REPO / "build"
+    build = Path("build")
     build.mkdir(exist_ok=True)
     log = open(build / "soak-node.log", "wb")  # noqa: SIM115 -- the node's output for the whole run
     process = subprocess.Popen(["homotopy_guidance_node", *node_args(node_params(build))], env=env, stdout=log,
@@ -474,7 +475,7 @@ def main(argv: list[str] | None = None) -> int:
         executor.shutdown()
         node.destroy_node()
         rclpy.shutdown()
-    command = " ".join(["python bench/soak.py", *(sys.argv[1:] if argv is None else argv)])
+    command = " ".join(["python -m homotopy_guidance.soak", *(sys.argv[1:] if argv is None else argv)])
     lines = summary_lines(ramp_results, soak, command)
     args.out.parent.mkdir(parents=True, exist_ok=True)
     args.out.write_text("\n".join(lines))
