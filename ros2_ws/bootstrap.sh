@@ -50,8 +50,10 @@ pip_install -q "${PINS[@]}" -r "$WS/requirements.txt"
 # casadi), editable: code changes need no re-install. Compat mode
 # puts homotopy_core/ itself on sys.path (a .pth): with setuptools' default import hook,
 # the folder homotopy_core/ at the repo root would shadow the package as a namespace
-# package whenever the cwd is the repo root (python -m pytest, python -c ...).
-pip_install -q "${PINS[@]}" --no-build-isolation --config-settings editable_mode=compat \
+# package whenever the cwd is the repo root (python -m pytest, python -c ...). Chosen, so
+# setuptools' 20-line notice that compat mode is transitional is filtered out of the log.
+PYTHONWARNINGS="ignore:Compat editable installs" \
+    pip_install -q "${PINS[@]}" --no-build-isolation --config-settings editable_mode=compat \
     -e "$ROOT/homotopy_core[test,bench]"
 if [[ "$MODE" == "--lock" ]]; then
     "$PY" "$WS/lock.py" freeze "$LOCK"
