@@ -3,8 +3,8 @@
 Every path built must pass homotopy_core.approach.verify (no false OK), over a seeded envelope of
 2000 states and hand-picked ones; where nothing is built the state must be one the module
 documents as possibly having no path (within 4 turn radii of the threshold). The search is
-bounded (two vectorised scans, ROOT_BUDGET root searches), the vectorised scan agrees with
-the scalar words, the turn option and lengths in units of the distance work. Run with
+bounded (two scans, ROOT_BUDGET root searches), the compiled scan agrees with the scalar
+words and its Fresnel series with scipy's, the turn option and lengths in units of the distance work. Run with
 ``-s`` for the coverage summary, the ratio of the shortest buildable length to the Dubins
 bound D, and the cost per call.
 """
@@ -18,8 +18,9 @@ from dataclasses import dataclass
 import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
+from scipy.special import fresnel
 
-from homotopy_core.approach import geometric
+from homotopy_core.approach import _geometric_scan, geometric
 from homotopy_core.approach.dubins import radius_for, shortest_length
 from homotopy_core.approach.geometric import GeometricPath, flyable_path, shortest_flyable_length
 from homotopy_core.approach.verify import verify_path
@@ -424,7 +425,7 @@ def test_a_typical_state_takes_one_scan_and_one_root(monkeypatch) -> None:
     assert (counts.scans, counts.roots, counts.samplings) == (1, 1, 1)
 
 
-def test_the_vectorised_scan_matches_the_scalar_words() -> None:
+def test_the_compiled_scan_matches_the_scalar_words() -> None:
     """Every member of every family at every level, each of the 8 words: the same existence,
     the same length to 1e-12 and the same turning as the scalar construction the roots use."""
     for case in _envelope(12, SEED + 2) + [Case(-1000.0, 0.0, 0.0, 80.0, 0.0, 3000.0)]:
@@ -448,6 +449,16 @@ def test_the_vectorised_scan_matches_the_scalar_words() -> None:
                             scanned = scan.turning[column] + scan.deflections[:, w, column].sum()
                             assert scanned == pytest.approx(turning, abs=1e-9)
                     column += 1
+
+
+def test_the_scans_fresnel_series_is_scipys_to_rounding() -> None:
+    """_geometric_scan.fresnel_small against scipy.special.fresnel over its whole range (an elementary
+    turn's sqrt(delta / pi) < sqrt 2), NaN outside it."""
+    x = np.linspace(0.0, _geometric_scan.FRESNEL_X_MAX, 4001)
+    series = np.array([_geometric_scan.fresnel_small(float(v)) for v in x])
+    np.testing.assert_allclose(series, np.column_stack(fresnel(x)), rtol=0.0, atol=2e-15)
+    for outside in (-1e-12, _geometric_scan.FRESNEL_X_MAX * (1.0 + 1e-12), math.nan):
+        assert all(math.isnan(v) for v in _geometric_scan.fresnel_small(outside))
 
 
 def test_a_checked_level_is_its_unchecked_twin_without_the_unresolved_turns() -> None:

@@ -10,8 +10,8 @@ RK4 along the homotopy, then Newton. The modules, in the order a plan uses them:
 - :mod:`.costate`: the costate estimate of the paper's Eq. 17;
 - :mod:`.dubins`, :mod:`.geometric`, :mod:`.verify`, :mod:`.planning`: the bound D, the
   geometric flyable path, the independent check and the planning pipeline;
-- ``_kernels``, ``_linear``, ``_band``, ``_limits``: the compiled path (numba), private to
-  this package.
+- ``_kernels``, ``_linear``, ``_band``, ``_limits``, ``_geometric_scan``: the compiled path
+  (numba), private to this package.
 
 The readable numpy references the tests check these against are in :mod:`homotopy_core.reference`.
 """

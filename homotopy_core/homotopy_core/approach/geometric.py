@@ -64,9 +64,10 @@ states either.
 Search and budget
 -----------------
 The members of the families are evaluated all at once (:func:`_scan`: every member with
-each of the 8 words, vectorised, positions as complex numbers; the construction of the
-scalar words to rounding), on a grid of the parameter: 0 and ``SCAN_POINTS`` lengths from
-``SCAN_FIRST`` L to L in geometric progression, the dogleg angle in ``DOGLEG_STEPS`` steps.
+each of the 8 words in one compiled loop, :mod:`._geometric_scan`, positions as complex
+numbers; the construction of the scalar words to rounding), on a grid of the parameter: 0
+and ``SCAN_POINTS`` lengths from ``SCAN_FIRST`` L to L in geometric progression, the dogleg
+angle in ``DOGLEG_STEPS`` steps.
 A *bracket* is a pair of neighbouring members of a family between which a word's length
 crosses L. It is *smooth* when the word's end heading is on the same revolution at both
 ends and no deflection changes by pi or more; otherwise a deflection may wrap through 2 pi
@@ -158,6 +159,7 @@ import numpy as np
 from scipy.optimize import brentq
 from scipy.special import fresnel
 
+from ._geometric_scan import CHECK, ENTRY_ALONG, EXTRA, FIRST, LAST, ROW_FIELDS, scan_words
 from .dubins import shortest_length
 from .verify import HEADING_INTEGRAL_TOL, LENGTH_REL_TOL
 
@@ -641,49 +643,6 @@ ANGLE_GRID = np.linspace(0.0, DOGLEG_MAX, DOGLEG_STEPS + 1)
 """Scan of the dogleg angle [rad]."""
 
 
-class _Row(NamedTuple):
-    """Constants of one family for the vectorised scan (one float each; an array per member in a scan).
-
-    A member of parameter lam has its word's origin at heading ``base_psi + rotation lam`` and position
-    ``base + circle_along (c, s) + circle_side (s, -c) + advance lam (c, s)`` ((c, s): that heading),
-    its goal at ``(-goal_advance lam, 0)``, heading 0, and the pieces outside the word
-    ``extra + extra_rate lam`` long (plus a turn of lam where ``dogleg_turn``).
-    """
-
-    base_x: float
-    base_y: float
-    base_psi: float
-    rotation: float
-    circle_along: float
-    circle_side: float
-    advance: float
-    goal_advance: float
-    extra: float
-    extra_rate: float
-    dogleg_turn: float
-    turning: float
-    entry_along: float
-    """Offset of the origin's CC circle (the entry shape's along / side)."""
-    entry_side: float
-    direction: float
-    """0, or the direction of a continued first turn (see _Start)."""
-    least: float
-    """Least deflection of a continued first turn (0 otherwise)."""
-    remaining: float
-    """Its entry clothoid ahead of the aircraft [m] (0 otherwise)."""
-    kappa: float
-    sigma: float
-    radius: float
-    mu: float
-    ramp: float
-    regular: float
-    along: float
-    side: float
-    spacing: float
-    check: float
-    """Spacing the elementary turns of a checked twin level must be resolved on (0: no twin), see _twin_scan."""
-
-
 class _Family(NamedTuple):
     """One lengthening family at one level: its members one at a time (root search) and its scan."""
 
@@ -696,18 +655,18 @@ class _Family(NamedTuple):
     scale: float
     """Size of the parameter (L for a length, 1 rad for an angle): the root's tolerance is relative to it."""
     row: tuple[float, ...]
-    """The family's _Row (a plain tuple)."""
+    """The family's row (columns: :data:`._geometric_scan.ROW_FIELDS`)."""
     probe: bool
     """Family 1: its member at m = 0 is the shortest word from its start."""
 
 
 def _shape_part(shape: _Shape, check: float) -> tuple[float, ...]:
-    """The last columns of a _Row: kappa ... spacing (the fields of _Shape, in its order), check."""
+    """The last columns of a row: kappa ... spacing (the fields of _Shape, in its order), check."""
     return (*shape, check)
 
 
 def _entry_part(origin: _Start, shape: _Shape) -> tuple[float, ...]:
-    """The columns of a _Row for words starting like ``origin`` (entry_along ... remaining)."""
+    """The columns of a row for words starting like ``origin`` (entry_along ... remaining)."""
     if origin.direction == 0:
         return origin.entry.along, origin.entry.side, 0.0, 0.0, 0.0
     least = 0.5 * (origin.entry.regular + shape.regular)
@@ -715,13 +674,13 @@ def _entry_part(origin: _Start, shape: _Shape) -> tuple[float, ...]:
 
 
 def _row(base: Pose, extra: float, tail: tuple[float, ...], **columns: float) -> tuple[float, ...]:
-    """A family's _Row: origin ``base``, ``extra``, the given columns (others 0, extra_rate 1), then ``tail``
+    """A family's row: origin ``base``, ``extra``, the given columns (others 0, extra_rate 1), then ``tail``
     (:func:`_entry_part` + :func:`_shape_part`)."""
     values = dict(_ROW_DEFAULTS, base_x=base[0], base_y=base[1], base_psi=base[2], extra=extra, **columns)
     return (*values.values(), *tail)
 
 
-_ROW_DEFAULTS = dict.fromkeys(_Row._fields[: _Row._fields.index("entry_along")], 0.0) | {"extra_rate": 1.0}
+_ROW_DEFAULTS = dict.fromkeys(ROW_FIELDS[:ENTRY_ALONG], 0.0) | {"extra_rate": 1.0}
 
 
 def _final_families(level: int, starts: list[_Start], shape: _Shape, grid: np.ndarray, check: float) -> list[_Family]:
@@ -766,57 +725,12 @@ def _other_families(level: int, starts: list[_Start], shape: _Shape, grid: np.nd
 
 
 # ---------------------------------------------------------------------------------------
-# Vectorised scan of the families
+# Scan of the families
 
-# Words in WORDS order: LSL RSR LSR RSL (CSC rows 0-3), LRLa LRLb RLRa RLRb (CCC rows 4-7)
-_FIRST = np.array([1.0, -1.0, 1.0, -1.0, 1.0, 1.0, -1.0, -1.0])[:, None]
-"""Direction of each word's first turn."""
-_LAST = np.array([1.0, -1.0, -1.0, 1.0, 1.0, 1.0, -1.0, -1.0])[:, None]
-"""Direction of each word's last turn."""
-_INNER = np.array([0.0, 0.0, 2.0, 2.0])[:, None]
-"""CSC words: the tangent crosses between the circles (turns of opposite directions), 2 sides across."""
-_MIDDLE = np.array([1.0, -1.0, 1.0, -1.0])[:, None]
-"""CCC words: which of the two middle circles (a, b)."""
-
-
+_FIRST, _LAST = FIRST[:, None], LAST[:, None]
+"""Direction of each word's first and last turn (WORDS order), as columns."""
 _ENDS = np.array([[0], [1]])
 """The two ends of a bracket: members j and j + 1."""
-
-
-def _deflections(signed: np.ndarray) -> np.ndarray:
-    """:func:`_deflection` of ``d (heading_to - heading_from)``, elementwise (floor, not fmod: NaN is slow there).
-
-    A result that rounds to 2 pi (or, by the floor, just below 0) is no turn, as in _deflection.
-    """
-    a = signed - TWO_PI * np.floor(signed * (1.0 / TWO_PI))
-    return np.where((a >= TWO_PI) | (a < 0.0), 0.0, a)  # NaN (no word) stays NaN
-
-
-def _turn_lengths(delta: np.ndarray, row: _Row) -> tuple[np.ndarray, np.ndarray | None]:
-    """:func:`_turn_length` elementwise (the row's shape columns, shape (members,), along delta's last axis).
-
-    Also, where the row has a ``check`` spacing, which turns are elementary turns that samples
-    that far apart would not resolve (ELEMENTARY_TOL); None where no row has one.
-    """
-    chord = np.where(delta <= 0.0, 2.0 * row.along, np.nan)
-    out = np.where(delta >= row.regular, (delta - row.regular) / row.kappa + 2.0 * row.ramp, chord)
-    elementary = (delta > 0.0) & (delta < np.minimum(row.regular, TWO_PI))
-    unresolved = np.zeros(delta.shape, dtype=bool) if row.check.any() else None
-    if elementary.any():
-        # length 2 sqrt(delta / k) with k = 4 pi d1**2 / chord**2 (_elementary_sharpness), d1 / chord = ratio
-        member = elementary.nonzero()[-1]
-        d = delta[elementary]
-        half, root = 0.5 * d, np.sqrt(d * (1.0 / math.pi))
-        fs, fc = fresnel(root)
-        chord = row.radius[member] * np.sin(half + row.mu[member])  # half the chord
-        ratio = 0.5 * (np.cos(half) * fc + np.sin(half) * fs) / chord
-        sharp = 4.0 * math.pi * ratio * ratio
-        limit = np.minimum(row.sigma[member] * (1.0 + ROUND), 4.0 * ELEMENTARY_TOL / row.spacing[member] ** 2)
-        fits = (chord > 0.0) & (sharp <= limit)
-        out[elementary] = np.where(fits, root / np.abs(ratio), np.nan)
-        if unresolved is not None:
-            unresolved[elementary] = fits & (sharp * row.check[member] ** 2 > 4.0 * ELEMENTARY_TOL)
-    return out, unresolved
 
 
 class _Scan(NamedTuple):
@@ -839,76 +753,18 @@ class _Scan(NamedTuple):
 
 
 def _scan(families: list[_Family]) -> _Scan:
-    """Lengths of all members of the families with every word, in one vectorised pass.
+    """Lengths of all members of the families with every word, in one compiled pass (:mod:`._geometric_scan`).
 
-    The construction of :func:`_csc` and :func:`_ccc` (see there) on arrays, positions as
-    complex numbers, to rounding: it finds the brackets; the roots are then solved with the
-    scalar functions. The CCC words are skipped when no two circles are within 4 R_Omega.
-    Call it with numpy's floating-point warnings off (a word that does not exist is NaN).
+    The construction of :func:`_csc` and :func:`_ccc` (see there), to rounding: it finds the
+    brackets; the roots are then solved with the scalar functions.
     """
     sizes = [len(f.grid) for f in families]
     family = np.repeat(np.arange(len(families)), sizes)
+    rows = np.array([f.row for f in families])
     lam = np.concatenate([f.grid for f in families])
-    table = np.repeat(np.array([f.row for f in families]).T, sizes, axis=1)
-    row = _Row._make(table)
-    extra = row.extra + row.extra_rate * lam
-    origin = row.base_x + 1j * row.base_y
-    dogleg = row.dogleg_turn > 0.0
-    if row.rotation.any() or row.advance.any():  # families 2 and 3: the word's origin moves with lam
-        psi = row.base_psi + row.rotation * lam
-        heading = np.exp(1j * psi)
-        origin = origin + heading * (row.circle_along + row.advance * lam - 1j * row.circle_side)
-    else:
-        psi = row.base_psi
-        heading = np.exp(1j * psi)
-    # CC circles entered at the origin (first turn) and left at the goal (last turn), 8 words
-    entered = (origin + heading * row.entry_along) + _FIRST * (heading * (1j * row.entry_side))
-    v = ((-row.goal_advance * lam - row.along) + _LAST * (1j * row.side)) - entered
-    dist2 = v.real**2 + v.imag**2
-    # CSC: the tangent's heading and straight
-    cross = _INNER * row.side
-    tangent = np.sqrt(dist2[:4] - cross * cross)
-    phi = np.arctan2(v.imag[:4], v.real[:4]) - np.arctan2(_LAST[:4] * cross, tangent)
-    straight = tangent - 2.0 * row.along
-    straight = np.where(straight >= -ROUND * row.radius, np.maximum(straight, 0.0), np.nan)
-    first = _FIRST[:4] * (phi - psi)
-    last = -_LAST[:4] * phi
-    if (dist2[4:] <= 16.0 * row.radius**2).any():
-        # CCC: the middle circle at 2 R_Omega from both; w: from the first circle to it
-        w = v[4:] * (0.5 + 1j * (np.sqrt((4.0 * row.radius**2 - 0.25 * dist2[4:]) / dist2[4:]) * _MIDDLE))
-        outer = _FIRST[4:] * np.arctan2(row.side, row.along)  # atan2(-d side, along) = -d atan2(side, along)
-        phi12 = np.arctan2(w.imag, w.real) + outer
-        third = v[4:] - w
-        phi23 = np.arctan2(third.imag, third.real) - outer
-        first = np.concatenate((first, _FIRST[4:] * (phi12 - psi)))
-        last = np.concatenate((last, -_FIRST[4:] * phi23))
-        middle = _deflections(_FIRST[4:] * (phi12 - phi23))
-    else:
-        middle = np.full_like(first, np.nan)  # no CCC word exists
-        first, last = np.concatenate((first, middle)), np.concatenate((last, middle))
-    first = _deflections(first)
-    last = _deflections(last)
-    before = np.where(dogleg, lam, np.nan)[None]  # the dogleg's turn: its length is part of extra
-    turns, unresolved = _turn_lengths(np.concatenate((first, last, middle, before)), row)
-    extra = np.where(dogleg, extra + turns[20], extra)
-    first_length = turns[:8]
-    if row.direction.any():  # a continued first turn (regular only, in the direction of the current turn)
-        continued = np.where(
-            (row.direction == _FIRST) & (first >= row.least * (1.0 - ROUND)),
-            row.remaining + row.ramp + np.maximum(first - row.least, 0.0) / row.kappa,
-            np.nan,
-        )
-        first_length = np.where(row.direction == 0.0, first_length, continued)
-    length = extra + first_length + turns[8:16]
-    length[:4] += straight
-    length[4:] += turns[16:20]
-    deflections = np.array((first, last, np.concatenate((np.zeros_like(middle), middle))))
-    resolved = None
-    if unresolved is not None:
-        bad = unresolved[:8] | unresolved[8:16] | unresolved[20]
-        bad[4:] |= unresolved[16:20]
-        resolved = ~bad
-    return _Scan(family, lam, length, deflections, psi, row.turning + row.dogleg_turn * lam, resolved)
+    length, deflections, psi, turning, unresolved = scan_words(rows, family, lam, ROUND, ELEMENTARY_TOL)
+    resolved = ~unresolved if rows[:, CHECK].any() else None
+    return _Scan(family, lam, length, deflections, psi, turning, resolved)
 
 
 def _twin_scan(scan: _Scan, scanned: list[_Family], families: list[_Family], twins: dict[int, int]) -> _Scan:
@@ -924,13 +780,12 @@ def _twin_scan(scan: _Scan, scanned: list[_Family], families: list[_Family], twi
     for level, twin in twins.items():
         mine, theirs = [f for f in families if f.level == level], [f for f in scanned if f.level == twin]
         partner.update({id(f): g for f, g in zip(mine, theirs, strict=True)})
-    extra = _Row._fields.index("extra")
     sources = [partner.get(id(f), f) for f in families]
     sizes = [len(f.grid) for f in families]
     start = list(itertools.accumulate(sizes, initial=0))[:-1]
     # member k of family i is member k of its source: index = position + (source offset - own offset)
     index = np.arange(sum(sizes)) + np.repeat([offset[id(g)] - s for g, s in zip(sources, start, strict=True)], sizes)
-    shift = np.repeat([f.row[extra] - g.row[extra] for f, g in zip(families, sources, strict=True)], sizes)
+    shift = np.repeat([f.row[EXTRA] - g.row[EXTRA] for f, g in zip(families, sources, strict=True)], sizes)
     checked = np.repeat([g is not f for f, g in zip(families, sources, strict=True)], sizes)
     length = scan.length[:, index] + shift
     if scan.resolved is not None:  # None: no twins
@@ -1527,7 +1382,7 @@ def _search(
 ) -> GeometricPath:
     """The first path in order of preference whose samples resolve it, or why there is none.
 
-    Two vectorised scans at most (module docstring, *Search and budget*): family 1 at the
+    Two scans at most (module docstring, *Search and budget*): family 1 at the
     first level, then, if that gives no path, every other family of every level.
     """
     with np.errstate(all="ignore"):  # a word that does not exist is NaN in a scan
