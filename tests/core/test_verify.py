@@ -127,21 +127,7 @@ def test_frame_free_a_rotated_and_translated_copy_passes(path) -> None:
     psi = (path["psi"] + course + math.pi) % (2.0 * math.pi) - math.pi
     start = (c * START[0] - s * START[1] + shift[0], s * START[0] + c * START[1] + shift[1], START[2] + course)
     end = (float(x[-1]), float(y[-1]), float(path["psi"][-1] + course))
-    result = verify_path(
-        path["s"],
-        x,
-        y,
-        psi,
-        path["kappa"],
-        path["u"],
-        path["bank"],
-        start=start,
-        end=end,
-        length=LENGTH,
-        airspeed=V,
-        max_bank=MAX_BANK,
-        max_roll_rate=MAX_ROLL_RATE,
-    )
+    result = _check(path, x=x, y=y, psi=psi, start=start, end=end)
     assert result.ok, result.failures
 
 
@@ -164,15 +150,7 @@ def test_rejects_a_wrong_state_or_limit(path, corruption, phrase) -> None:
 
 def test_rejects_an_end_away_from_the_threshold_with_the_distance(path) -> None:
     end = (float(path["x"][-1]) + 3.2, float(path["y"][-1]), float(path["psi"][-1]))
-    result = verify_path(
-        *(path[n] for n in ("s", "x", "y", "psi", "kappa", "u", "bank")),
-        start=START,
-        end=end,
-        length=LENGTH,
-        airspeed=V,
-        max_bank=MAX_BANK,
-        max_roll_rate=MAX_ROLL_RATE,
-    )
+    result = _check(path, end=end)
     assert result.failures == ("ends 3.2 m from the threshold (tolerance 1 m)",)
     assert result.end_error == pytest.approx(3.2)
 
