@@ -14,26 +14,26 @@ import numpy as np
 from harness import wall_time
 
 
-def _cpu_model() -> str:
+def _cpuinfo(key: str) -> str | None:
+    """The value of the first ``key`` line of /proc/cpuinfo, or None (no such line, or no such file)."""
     try:
         with open("/proc/cpuinfo", encoding="utf-8") as info:
             for line in info:
-                if line.startswith("model name"):
+                if line.startswith(key):
                     return line.split(":", 1)[1].strip()
     except OSError:
         pass
-    return platform.processor() or "unknown"
+    return None
+
+
+def _cpu_model() -> str:
+    model = _cpuinfo("model name")
+    return (platform.processor() or "unknown") if model is None else model
 
 
 def _mhz() -> str:
-    try:
-        with open("/proc/cpuinfo", encoding="utf-8") as info:
-            for line in info:
-                if line.startswith("cpu MHz"):
-                    return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return "unknown"
+    mhz = _cpuinfo("cpu MHz")
+    return "unknown" if mhz is None else mhz
 
 
 def _version(dist: str) -> str:
