@@ -31,9 +31,12 @@ than ``input_timeout`` (staleness decided on the node's receive time) is not cov
 
 from __future__ import annotations
 
+import contextlib
 import math
+import subprocess
 import time
-from collections.abc import Callable, Iterable
+from collections.abc import Callable, Iterable, Iterator, Mapping
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -41,8 +44,9 @@ import numpy as np
 from homotopy_guidance import conversions
 from homotopy_guidance.config import Settings
 from homotopy_guidance.guidance import Guidance, build_guidance
+from homotopy_guidance.params import write_params_file
 from homotopy_guidance.planner import Plan, StateSample
-from homotopy_guidance.processes import absolute
+from homotopy_guidance.processes import TOOL_DOMAINS, absolute, isolate_dds, spawn_node, stop_node, unique_namespace
 from homotopy_guidance.wind import WindSample
 
 NS = conversions.NANOSECONDS
@@ -208,6 +212,44 @@ class Link:
         """Destroy the tool's node."""
         self.executor.shutdown()
         self.node.destroy_node()
+
+
+@contextlib.contextmanager
+def live_link(state_type: str, *, spawn: bool, namespace: str, prefix: str, values: Mapping[str, Any] | None,
+              recorder: Callable[[str, int, bytes], None] | None = None,
+              error: type[Exception] = LiveError) -> Iterator[tuple[Link, subprocess.Popen | None]]:
+    """A tool's :class:`Link` to the guidance node, and the node it spawned: ``(link, proc)``.
+
+    With ``spawn``: a DDS domain of the tool's own (``TOOL_DOMAINS``), and the node spawned in
+    ``namespace`` (a unique one after ``prefix`` if empty) with parameter ``values`` (None: its
+    defaults); else proc is None and the node is the caller's. A LiveError in the block stops the
+    node and is raised again as ``error``, with the node's output; at the end the link is closed,
+    rclpy shut down and the node stopped. SpawnError if the node cannot be started.
+    """
+    import tempfile
+
+    import rclpy
+
+    proc = None
+    if spawn:
+        isolate_dds(TOOL_DOMAINS)
+        namespace = namespace or unique_namespace(prefix)
+        params = None if values is None else write_params_file(values, Path(tempfile.mkdtemp()) / "params.yaml")
+        proc = spawn_node(None if params is None else str(params), namespace)
+    context = rclpy.Context()
+    rclpy.init(context=context)
+    link = Link(context, state_type, namespace, recorder)
+    try:
+        yield link, proc
+    except LiveError as err:
+        log = stop_node(proc) if proc is not None else ""
+        proc = None
+        raise error(f"{err}\nnode output:\n{log[-3000:]}" if log else str(err)) from err
+    finally:
+        link.close()
+        rclpy.shutdown(context=context)
+        if proc is not None:
+            stop_node(proc)
 
 
 def _stamp_ns(p: Plan) -> int:

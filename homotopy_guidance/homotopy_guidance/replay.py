@@ -70,19 +70,11 @@ from homotopy_guidance.bags import BagError, OutputBag, StateSource, output_bag_
 from homotopy_guidance.config import Settings, settings_from
 from homotopy_guidance.flight_figure import flight_figure
 from homotopy_guidance.guidance import Guidance, build_guidance
-from homotopy_guidance.lockstep import NS, Link, LiveError, LockStep, Schedule
+from homotopy_guidance.lockstep import NS, Link, LiveError, LockStep, Schedule, live_link
 from homotopy_guidance.outputs import OutputError, check_output_path, check_report_path
-from homotopy_guidance.params import ParamError, check_names_and_values, load_params_file, write_params_file
+from homotopy_guidance.params import ParamError, check_names_and_values, load_params_file
 from homotopy_guidance.planner import Command, Plan, StateSample
-from homotopy_guidance.processes import (
-    NODE_EXECUTABLE,
-    TOOL_DOMAINS,
-    SpawnError,
-    isolate_dds,
-    spawn_node,
-    stop_node,
-    unique_namespace,
-)
+from homotopy_guidance.processes import NODE_EXECUTABLE, SpawnError
 
 PROG = "homotopy_guidance_replay"
 
@@ -345,35 +337,16 @@ def run_live(source: StateSource, settings: Settings, values: dict[str, Any], ns
              out: OutputBag | None, progress: Callable[[int, int], None] | None = None,
              rec: Record | None = None) -> Record:
     """Lock-step replay through a live node (spawned with parameter ``values``, DDS-isolated, unless ``--no-spawn``)."""
-    import tempfile
-
-    import rclpy
-
-    proc, namespace = None, ns.namespace
-    if not ns.no_spawn:
-        isolate_dds(TOOL_DOMAINS)
-        namespace = namespace or unique_namespace("hg_replay")
-        params = write_params_file(values, Path(tempfile.mkdtemp()) / "params.yaml") if values else None
-        proc = spawn_node(str(params) if params else None, namespace)
-    context = rclpy.Context()
-    rclpy.init(context=context)
     rec = rec if rec is not None else Record()
-    link = Link(context, source.topic.msgtype, namespace, None if out is None else out.write_raw)
-    try:
-        lock = LockStep(link, settings, proc, ns.timeout, getattr(progress, "note", None))
-        _drive(lock, source, rec, ns.rate, progress)
-        link.spin_until(lambda: False, 0.2)  # the last commands and diagnostics
-        lock.verify()
-    except LiveError as err:
-        log = stop_node(proc) if proc is not None else ""
-        proc = None
-        raise LiveError(f"{err}{chr(10) + 'node output:' + chr(10) + log[-3000:] if log else ''}") from err
-    finally:
-        _collect(link, rec)
-        link.close()
-        rclpy.shutdown(context=context)
-        if proc is not None:
-            stop_node(proc)
+    with live_link(source.topic.msgtype, spawn=not ns.no_spawn, namespace=ns.namespace, prefix="hg_replay",
+                   values=values or None, recorder=None if out is None else out.write_raw) as (link, proc):
+        try:
+            lock = LockStep(link, settings, proc, ns.timeout, getattr(progress, "note", None))
+            _drive(lock, source, rec, ns.rate, progress)
+            link.spin_until(lambda: False, 0.2)  # the last commands and diagnostics
+            lock.verify()
+        finally:
+            _collect(link, rec)
     return rec
 
 

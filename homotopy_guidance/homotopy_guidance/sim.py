@@ -63,10 +63,8 @@ from __future__ import annotations
 import argparse
 import json
 import math
-import os
 import statistics
 import sys
-import tempfile
 import time
 from collections import deque
 from collections.abc import Callable
@@ -83,17 +81,10 @@ from homotopy_guidance.config import GuidanceConfig
 from homotopy_guidance.flight_figure import Profile, flight_figure
 from homotopy_guidance.following import LOW_HEIGHT_BANK
 from homotopy_guidance.frames import GeodeticPoint, RunwayFrame, course_to_true_heading, wrap_angle
-from homotopy_guidance.lockstep import NS, RECORD_DEPTH, Link, LiveError, LockStep
+from homotopy_guidance.lockstep import NS, RECORD_DEPTH, LockStep, live_link
 from homotopy_guidance.outputs import OutputError, check_output_path, check_report_path
 from homotopy_guidance.planner import StateSample, Status
-from homotopy_guidance.processes import (
-    TOOL_DOMAINS,
-    SpawnError,
-    isolate_dds,
-    spawn_node,
-    stop_node,
-    unique_namespace,
-)
+from homotopy_guidance.processes import SpawnError
 from homotopy_guidance.scenario import (
     ModelEntry,
     Scenario,
@@ -732,32 +723,12 @@ def run(model: Model, ns: argparse.Namespace, progress: SimProgress | None = Non
 
     SpawnError if the node cannot be started, SimError if it fails or plans otherwise than the mirror.
     """
-    import rclpy
-
-    from homotopy_guidance.params import write_params_file
-
-    sc, proc, namespace = model.scenario, None, ns.namespace
-    if not ns.no_spawn:
-        isolate_dds(TOOL_DOMAINS)
-        namespace = namespace or unique_namespace("hg_sim")
-        params = write_params_file(sc.values, Path(tempfile.mkdtemp()) / "params.yaml")
-        proc = spawn_node(str(params), namespace)
-    context = rclpy.Context()
-    rclpy.init(context=context)
-    link = Link(context, AIRCRAFT_STATE, namespace)
-    try:
+    sc = model.scenario
+    with live_link(AIRCRAFT_STATE, spawn=not ns.no_spawn, namespace=ns.namespace, prefix="hg_sim",
+                   values=sc.values, error=SimError) as (link, proc):
         lock = LockStep(link, sc.settings, proc, ns.timeout, getattr(progress, "note", None),
                         tick_wait=COMMAND_WAIT)
         return fly(lock, sc, model.aircraft, ns.speed, progress)
-    except LiveError as err:
-        log = stop_node(proc) if proc is not None else ""
-        proc = None
-        raise SimError(f"{err}{os.linesep}node output:{os.linesep}{log[-3000:]}" if log else str(err)) from err
-    finally:
-        link.close()
-        rclpy.shutdown(context=context)
-        if proc is not None:
-            stop_node(proc)
 
 
 def self_test(aircraft: Any, quiet: bool) -> int:
