@@ -1,9 +1,14 @@
-"""Output paths of the tools (bags, reports), checked before the work that makes them starts."""
+"""Output paths of the tools (bags, reports), checked before the work that makes them starts; the
+tools' closing printout."""
 
 from __future__ import annotations
 
+import json
 import os
+import sys
+from collections.abc import Callable, Sequence
 from pathlib import Path
+from typing import Any
 
 
 class OutputError(Exception):
@@ -42,3 +47,18 @@ def check_report_path(path: str | Path, option: str = "--report") -> None:
     reason = figure_format_error(path)
     if reason:
         raise OutputError(f"{option}: {reason}")
+
+
+def print_outcome(summary: dict[str, Any], as_json: bool, print_text: Callable[[dict[str, Any]], None], prog: str,
+                  errors: Sequence[str]) -> bool:
+    """A tool's summary on stdout (indented JSON, or ``print_text``), then each error on stderr as
+    ``<prog>: error: ...``; whether there were errors (the tool's exit code 2)."""
+    if as_json:
+        print(json.dumps(summary, indent=2))
+    else:
+        print_text(summary)
+    if errors:
+        sys.stdout.flush()
+        for error in errors:
+            print(f"{prog}: error: {error}", file=sys.stderr)
+    return bool(errors)

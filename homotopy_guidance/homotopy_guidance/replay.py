@@ -52,7 +52,6 @@ failed or diverged.
 from __future__ import annotations
 
 import argparse
-import json
 import math
 import shutil
 import statistics
@@ -71,7 +70,7 @@ from homotopy_guidance.config import Settings, settings_from
 from homotopy_guidance.flight_figure import flight_figure
 from homotopy_guidance.guidance import Guidance, build_guidance
 from homotopy_guidance.lockstep import NS, Link, LiveError, LockStep, Schedule, live_link
-from homotopy_guidance.outputs import OutputError, check_output_path, check_report_path
+from homotopy_guidance.outputs import OutputError, check_output_path, check_report_path, print_outcome
 from homotopy_guidance.params import ParamError, check_names_and_values, load_params_file
 from homotopy_guidance.planner import Command, Plan, StateSample
 from homotopy_guidance.processes import NODE_EXECUTABLE, SpawnError
@@ -322,15 +321,7 @@ def report_and_print(rec: Record, settings: Settings, ns: argparse.Namespace, so
             summary["report"] = ns.report
         except Exception as err:
             error = f"cannot write the report {ns.report}: {type(err).__name__}: {err}"
-    if ns.json:
-        print(json.dumps(summary, indent=2))
-    else:
-        print_summary(summary)
-    if error:
-        sys.stdout.flush()
-        print(f"{PROG}: error: {error}", file=sys.stderr)
-        return 2
-    return 0
+    return 2 if print_outcome(summary, ns.json, print_summary, PROG, [error] if error else []) else 0
 
 
 def run_live(source: StateSource, settings: Settings, values: dict[str, Any], ns: argparse.Namespace,

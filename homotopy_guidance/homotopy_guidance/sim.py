@@ -61,7 +61,6 @@ the flight (the result is printed first). Progress goes to stderr (unless ``--qu
 from __future__ import annotations
 
 import argparse
-import json
 import math
 import statistics
 import sys
@@ -82,7 +81,7 @@ from homotopy_guidance.flight_figure import Profile, flight_figure
 from homotopy_guidance.following import LOW_HEIGHT_BANK
 from homotopy_guidance.frames import GeodeticPoint, RunwayFrame, course_to_true_heading, wrap_angle
 from homotopy_guidance.lockstep import NS, RECORD_DEPTH, LockStep, live_link
-from homotopy_guidance.outputs import OutputError, check_output_path, check_report_path
+from homotopy_guidance.outputs import OutputError, check_output_path, check_report_path, print_outcome
 from homotopy_guidance.planner import StateSample, Status
 from homotopy_guidance.processes import SpawnError
 from homotopy_guidance.scenario import (
@@ -799,14 +798,7 @@ def main(args: list[str] | None = None) -> int:
         return 2
     r = result(flight, model.scenario, model.changed)
     errors = write_outputs(flight, model, ns, r)
-    if ns.json:
-        print(json.dumps(r, indent=2))
-    else:
-        print_result(r)
-    if errors:
-        sys.stdout.flush()
-        for error in errors:
-            print(f"{PROG}: error: {error}", file=sys.stderr)
+    if print_outcome(r, ns.json, print_result, PROG, errors):
         return 2
     return 0 if r["meets_bar"] else 1
 
