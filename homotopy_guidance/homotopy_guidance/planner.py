@@ -345,8 +345,7 @@ class Planner:
         return bound + (self._balance_bound(turn) if self.cfg.downrange_mode == "glide" else 0)
 
     def _balance_bound(self, turn: str) -> int:
-        """Most linear solves of the energy balance (:meth:`_balance`): its re-solves and one replan (at most a
-        cold plan)."""
+        """Most linear solves of the energy balance (:meth:`_balance`): its re-solves and one cold plan."""
         return ENERGY_ITERATIONS * hc.resize_bound(self.options) + hc.plan_bound(self.options, turn, warm=False)
 
     def plan(self, s: StateSample, previous: Plan | None = None, downrange: float = 0.0, turn: str = "") -> Plan:
@@ -478,10 +477,8 @@ class Planner:
                  turn: str) -> tuple[hc.ApproachProblem, hc.PlanOutcome, Goal]:
         """Glide mode: re-solve the length until the path's height, turns included, is the goal's.
 
-        Each re-solve is a warm :func:`homotopy_core.resize` of the best candidate. If one loses it, the
-        length is planned again, once: a limits-inside candidate by its stage alone
-        (:func:`homotopy_core.replan_limits_inside`: its family of barrier solutions may end between the
-        two lengths), any other cold.
+        Each re-solve is a warm :func:`homotopy_core.resize` of the best candidate; if one loses it (a
+        barrier solution moved too far), the length is planned again cold, once.
         """
         unit, v = self._unit(s), speed(s, self.cfg)
         solves, bound = outcome.linear_solves, outcome.linear_solve_bound + self._balance_bound(turn)
@@ -499,8 +496,7 @@ class Planner:
             outcome = hc.resize(problem, best, self.options)
             solves += outcome.linear_solves
             if outcome.best is None and outcome.status is not hc.SolveStatus.INFEASIBLE and not replanned:
-                replan = hc.replan_limits_inside if best.stage == hc.LIMITS_INSIDE else hc.plan
-                outcome, replanned = replan(problem, self.options, turn=turn), True
+                outcome, replanned = hc.plan(problem, self.options, turn=turn), True
                 solves += outcome.linear_solves
         return problem, replace(outcome, linear_solves=solves, linear_solve_bound=bound), goal
 

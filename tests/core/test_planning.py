@@ -144,22 +144,6 @@ def test_the_bound_is_known_before_solving():
         assert outcome.linear_solves <= outcome.linear_solve_bound
 
 
-def test_stage_3_alone_gives_the_plans_limits_inside_candidate_for_its_solves():
-    """replan_limits_inside (the energy balance's recovery of a lost limits-inside candidate): the same
-    candidate as the full plan's stage 3, at its solves only, within limits_inside_bound; below D
-    INFEASIBLE at no cost, as plan."""
-    options = hc.PlanOptions()
-    for state in (TIGHT_BANK, NEAR_D):
-        problem = problem_of(state)
-        full, alone = hc.plan(problem, options), hc.replan_limits_inside(problem, options)
-        best = check_best(alone, problem)
-        assert alone.best.stage == LIMITS_INSIDE and np.array_equal(best.kappa, full.best.result.kappa)
-        assert alone.linear_solves == best.linear_solves < full.linear_solves
-        assert alone.linear_solve_bound == hc.limits_inside_bound(options) < hc.plan_bound(options, warm=False)
-    below = hc.replan_limits_inside(problem_of(BELOW_D), options)
-    assert below.status is hc.SolveStatus.INFEASIBLE and below.linear_solves == 0
-
-
 def test_the_same_input_gives_the_same_iterates():
     first, again = hc.plan(problem_of(TIGHT_BANK)), hc.plan(problem_of(TIGHT_BANK))
     assert first.linear_solves == again.linear_solves

@@ -4,8 +4,7 @@ The defaults of the node (glide mode, arrival height, reserve, final, planning m
 at the origin: a balanced plan arrives over the threshold with the reserve, its turns cost height by
 the glide model, it ends on a straight wings-level final, banks within the planning margin, plans
 no turn below final.min_height, keeps the plan in force on the final, and says "short by" with a
-best-effort path when the height is not enough; its solves stay within the bound; a limits-inside
-plan that the balance's re-solve loses is found again by its stage alone.
+best-effort path when the height is not enough; its solves stay within the bound.
 """
 
 from __future__ import annotations
@@ -19,7 +18,6 @@ import homotopy_core as hc
 from homotopy_guidance import energy
 from homotopy_guidance.aircraft import Environment, InitialState, PointMass, PointMassParameters
 from homotopy_guidance.config import GuidanceConfig
-from homotopy_guidance.envelope import Energy, SweepSpec
 from homotopy_guidance.planner import ON_FINAL_NOTE, Planner, StateSample, Status
 
 CFG = GuidanceConfig(frame_id="map", runway_x=0.0, runway_y=0.0, runway_course=0.0, glide_ratio=9.0)
@@ -125,26 +123,6 @@ def test_short_of_energy_is_said_with_the_best_effort_path():
 def test_the_solves_stay_within_the_bound(height):
     plan = PLANNER.plan(state(*DOWNWIND, height))
     assert plan.linear_solves <= plan.linear_solve_bound == PLANNER.solve_bound(warm=False)
-
-
-def test_a_lost_limits_inside_resolve_is_recovered_by_its_stage_alone(monkeypatch):
-    """State 854 of the energy envelope (seed 1, reserve 10 m): the first balance step shortens the
-    limits-inside plan by 6 %, beyond the end of its family of barrier solutions, so both tries of
-    the re-solve lose it; stage 3 alone at the new length finds the plan, no cold plan is made."""
-    calls = []
-
-    def counted(name: str):
-        solver = getattr(hc, name)
-        return lambda *args, **kwargs: calls.append(name) or solver(*args, **kwargs)
-
-    for name in ("plan", "replan_limits_inside"):
-        monkeypatch.setattr(hc, name, counted(name))
-    st = SweepSpec(seed=1, energy=Energy(reserve=10.0)).state(854)
-    plan = st.planner().plan(st.sample())
-    assert plan.ok and plan.stage == hc.LIMITS_INSIDE, plan.message
-    assert calls == ["plan", "replan_limits_inside"]
-    assert plan.linear_solves <= plan.linear_solve_bound
-    assert plan.height_margin == pytest.approx(10.0, abs=1.0)
 
 
 def test_the_point_mass_glides_by_the_same_model():

@@ -168,16 +168,10 @@ def plan_bound(options: PlanOptions, turn: str = "auto", warm: bool = True) -> i
     branches = sides * (1 + (EXTRA_TURNS if options.extra_branches else 0))
     fine = options.fine_factor if options.fine_factor > 1 else 0
     one = solve_bound(options.homotopy) + fine * solve_bound(options.refine)
-    constrained = limits_inside_bound(options)
+    constrained = (solve_bound(options.limits_homotopy, options.barrier)
+                   + fine * solve_bound(options.refine, options.barrier))
     warm_start = max(one, constrained) if warm else 0
     return branches * one + int(options.limits_inside) * constrained + warm_start
-
-
-def limits_inside_bound(options: PlanOptions) -> int:
-    """Most linear solves of stage 3 (:func:`replan_limits_inside`): one solve with the limits inside and its
-    refinement."""
-    fine = options.fine_factor if options.fine_factor > 1 else 0
-    return solve_bound(options.limits_homotopy, options.barrier) + fine * solve_bound(options.refine, options.barrier)
 
 
 def resize_bound(options: PlanOptions) -> int:
@@ -219,29 +213,6 @@ def resize(problem: ApproachProblem, previous: Candidate, options: PlanOptions |
         result = work.solve(branch, options.resize_retry, guess=prev, guess_length_scale=previous_scale,
                             barrier=barrier)
     work.add(result, previous.stage, barrier)
-    return _outcome(work, d, bound)
-
-
-def replan_limits_inside(problem: ApproachProblem, options: PlanOptions | None = None, *,
-                         turn: str = "auto") -> PlanOutcome:
-    """Stage 3 of :func:`plan` alone: the limits inside, from the geometric path of this downrange.
-
-    The recovery of a limits-inside candidate that :func:`resize` lost (its family of barrier
-    solutions can end between the two downranges; a new start finds the one at this downrange). The
-    stage-2 branches, beyond the limits at the candidate's downrange, are not solved again: over
-    the energy envelope (4000 states) a cold :func:`plan` in their place never found one of them
-    within the limits. Costs at most :func:`limits_inside_bound` linear solves. INFEASIBLE below D;
-    NOT_CONVERGED with the geometric search's reason when it builds no start path.
-    """
-    options = options or PlanOptions()
-    bound = limits_inside_bound(options)
-    d, refused = _screen(problem, turn, bound)
-    if refused is not None:
-        return refused
-    work = _Work(problem, options, False)
-    reason = _solve_with_limits(work, turn)
-    if reason:
-        return PlanOutcome(SolveStatus.NOT_CONVERGED, f"no flyable start path: {reason}", d, (), 0, bound)
     return _outcome(work, d, bound)
 
 
@@ -423,25 +394,23 @@ def _solve_base(work: _Work, turn: str, previous: Candidate | None, scale: float
             work.add(work.solve(_branch(p, psi0), options.homotopy), HOMOTOPY)
 
 
-def _solve_with_limits(work: _Work, turn: str) -> str:
-    """Stage 3: the geometric path a little inside the limits as the start of a solve with the limits inside.
-    Returns why there is no start ('' if it was solved)."""
+def _solve_with_limits(work: _Work, turn: str) -> None:
+    """Stage 3: the geometric path a little inside the limits as the start of a solve with the limits inside."""
     p, limits, options = work.problem, work.problem.limits, work.options
     kappa0 = min(max(p.kappa0, -INSIDE_LIMITS * limits.kappa_max), INSIDE_LIMITS * limits.kappa_max)
     path = flyable_path(p.x0, p.y0, p.psi0, kappa0, p.rf, INSIDE_LIMITS * limits.kappa_max,
                         INSIDE_LIMITS * limits.rate_max, p.nodes, turn=GEOMETRIC_TURN[turn])
     if not path.ok:
-        return path.message
+        return
     work.flyable = path
     psi0 = p.psi0 - path.psi[-1]  # the path's own branch: it ends at heading 0
     branch = ApproachProblem(p.x0, p.y0, psi0, p.rf, p.nodes, kappa0, limits)
     try:
         guess = estimate_costates(path_iterate(path, p.nodes, psi0 - p.psi0), branch)
-    except SingularSystemError as exc:
-        return f"costate estimate: {exc}"
+    except SingularSystemError:
+        return
     work.add(work.solve(branch, options.limits_homotopy, guess=guess, barrier=options.barrier), LIMITS_INSIDE,
              options.barrier)
-    return ""
 
 
 def path_iterate(path: GeometricPath, nodes: int, heading_shift: float) -> np.ndarray:
