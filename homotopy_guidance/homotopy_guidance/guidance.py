@@ -15,6 +15,12 @@ calls :meth:`Guidance.accept` and :meth:`Guidance.command`. No ROS import.
   the ground, and one that fails would leave nothing better.
 - *What a failed replan leaves in force*: the plan in force (an OK plan, or a best-effort path when
   short of energy) stays; the commands carry the failed attempt's status.
+- *A best-effort path* (short of energy: the shortest path at the planning bank) replaces the plan in
+  force only if it reaches the threshold sooner, or the aircraft is farther than ``replan_deviation``
+  from the plan in force (:meth:`Guidance.keeps`). One that is longer than what remains of a plan the
+  aircraft is on is a worse way to spend too little height: in gusts, a plan that turns at the planning
+  bank is soon out of reach of another at that bank (the shortest of those may be a loop), while the
+  follower still flies it within ``limits.max_bank``.
 - *What the command does then*: the same as ever, the plan's feed-forward bank at the aircraft's
   progress plus the path following's bounded correction of the error
   (:class:`~homotopy_guidance.following.PathFollower`; ``guidance.l1_period``,
@@ -66,6 +72,8 @@ a restarted bag or simulation jumps back by far more)."""
 CAPTURE_CORRIDOR = 4.0
 """Capture holds within this many times ``replan_deviation`` of the plan in force: the path following brings
 the aircraft back from there (a 200 m step settles in ~23 s, docs/following.md); farther, a new plan is due."""
+KEPT_NOTE = "; the plan in force is kept: it reaches the threshold sooner"
+"""Appended to the message of a best-effort path that leaves the plan in force (:meth:`Guidance.keeps`)."""
 
 
 class Guidance:
@@ -272,10 +280,21 @@ class Guidance:
         with self._lock:
             if geometry != self._geometry:
                 return p  # made for the runway or downrange before a change
+            kept = self.keeps(previous, p, s)
+            if kept:
+                p = replace(p, message=p.message + KEPT_NOTE)
             self.last_attempt = p
-            if p.flyable:
+            if p.flyable and not kept:
                 self.plan_in_force = p
         return p
+
+    def keeps(self, in_force: Plan | None, p: Plan, s: StateSample) -> bool:
+        """Whether best-effort ``p`` (from ``s``) leaves ``in_force`` in force (module docstring): a flyable plan
+        in force within ``replan_deviation`` of ``s`` whose remainder is shorter than ``p``."""
+        if not p.best_effort or in_force is None or not in_force.flyable:
+            return False
+        _, remaining, off = progress(in_force, s.x, s.y)
+        return off <= self.planner.cfg.replan_deviation and remaining < p.downrange
 
     def _reserve(self, s: StateSample, now: float) -> float:
         """glide.reserve plus the gusts': k V sigma_g / g (k = glide.gust_reserve), m of height, within the

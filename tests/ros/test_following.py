@@ -16,8 +16,8 @@ from homotopy_guidance.config import GuidanceConfig
 from homotopy_guidance.energy import GlideModel
 from homotopy_guidance.following import LOW_HEIGHT_BANK, FollowingParams, PathFollower, l1_correction
 from homotopy_guidance.glide_estimate import MIN_SPACING, GlideEstimateParams, GlideEstimator
-from homotopy_guidance.guidance import Guidance
-from homotopy_guidance.planner import Planner, StateSample, Status, prefer_branch
+from homotopy_guidance.guidance import KEPT_NOTE, Guidance
+from homotopy_guidance.planner import Planner, StateSample, Status, prefer_branch, progress
 from homotopy_guidance.wind import WindSample
 
 PARAMS = FollowingParams()
@@ -168,6 +168,24 @@ def test_a_failed_replan_keeps_the_path_following_on_the_plan_in_force():
     assert c.correction > 0.0  # left of the path: bank right, back toward it
     assert c.bank_angle == pytest.approx(max(min(plan.bank_angle[i] + c.correction, CFG.max_bank), -CFG.max_bank),
                                          abs=math.radians(1.0))
+
+
+def test_a_best_effort_path_replaces_the_plan_in_force_only_if_shorter_or_off_it():
+    """Short of height, 1.1 km before the threshold heading across the centreline: at the planning bank the
+    shortest path is a loop; a plan in force made with 50 deg of bank reaches the threshold in a third of it."""
+    cfg = GuidanceConfig()  # glide mode
+    s = StateSample(0.0, "map", -1100.0, 300.0, 130.0, -0.5 * math.pi, 40.0)
+    tight = Planner(dataclasses.replace(cfg, max_bank=math.radians(50.0))).plan(s)
+    assert tight.best_effort, tight.message
+    g = guidance(cfg)
+    g.plan_in_force = tight
+    loop = g.plan(s, 0.0)
+    assert loop.best_effort and loop.downrange > 2.0 * tight.downrange, loop.message
+    assert g.plan_in_force is tight and loop.message.endswith(KEPT_NOTE) and g.last_attempt is loop
+    off = StateSample(1.0, "map", -1100.0, 300.0 + 3.0 * cfg.replan_deviation, 130.0, -0.5 * math.pi, 40.0)
+    shortest = g.plan(off, 1.0)  # farther than replan_deviation from the plan in force
+    assert shortest.downrange > progress(tight, off.x, off.y)[1]  # longer, yet off the plan in force: replaced
+    assert shortest.best_effort and g.plan_in_force is shortest and not shortest.message.endswith(KEPT_NOTE)
 
 
 def test_no_replan_once_captured_near_the_end_of_the_plan():
