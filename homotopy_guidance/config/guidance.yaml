@@ -30,6 +30,7 @@ homotopy_guidance:
       max_bank: 0.5235987755982988        # 30 deg (rad)
       max_roll_rate: 0.17453292519943295  # 10 deg/s (rad/s)
       planning_margin: 0.08726646259971647  # plans bank at most max_bank - 5 deg (rad)
+      command_margin: 0.04363323129985824   # commands bank at most max_bank - 2.5 deg (rad)
     turn: auto                    # auto | left | right
     wind:
       source: topic               # topic (the wind topic, these while it has none) | parameter

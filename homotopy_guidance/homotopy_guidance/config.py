@@ -58,6 +58,7 @@ class GuidanceConfig:
     max_bank: float = default("max_bank")
     max_roll_rate: float = default("max_roll_rate")
     planning_margin: float = default("planning_margin")
+    command_margin: float = default("command_margin")
     turn: str = default("turn")
     nodes: int = default("nodes")
     steps: int = default("steps")
@@ -74,15 +75,20 @@ class GuidanceConfig:
             reason = BY_FIELD[f.name].check(getattr(self, f.name))
             if reason:
                 return reason
-        if not self.planning_margin < self.max_bank:
-            return (f"limits.planning_margin {self.planning_margin:g} rad must be below limits.max_bank "
-                    f"{self.max_bank:g} rad")
+        for name in ("planning_margin", "command_margin"):
+            if not getattr(self, name) < self.max_bank:
+                return f"limits.{name} {getattr(self, name):g} rad must be below limits.max_bank {self.max_bank:g} rad"
         return self._runway_reason()
 
     @property
     def planning_bank(self) -> float:
         """The bank limit plans are made with [rad]: ``max_bank - planning_margin``."""
         return self.max_bank - self.planning_margin
+
+    @property
+    def command_bank(self) -> float:
+        """The bank limit of the commands [rad]: ``max_bank - command_margin``."""
+        return self.max_bank - self.command_margin
 
     def _runway_reason(self) -> str:
         given = [name for name in RUNWAY_GEODETIC if math.isfinite(getattr(self, name))]

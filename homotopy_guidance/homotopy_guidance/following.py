@@ -5,8 +5,9 @@ No ROS import. The command at the aircraft's progress s along the plan in force
 
     phi_c = rate_limit(clip(phi_ff(s) + clip(phi_L1, +-max_correction), +-bound), previous, dt)
 
-with bound = ``max_bank``, and below ``final.min_height`` :data:`LOW_HEIGHT_BANK` (no turn near the
-ground beyond the feedback's small correction).
+with bound = ``max_bank`` (``limits.max_bank - limits.command_margin``: room for the autopilot's overshoot
+in gusts), and below ``final.min_height`` :data:`LOW_HEIGHT_BANK` (no turn near the ground beyond the
+feedback's small correction).
 
 - ``phi_ff(s)`` is the plan's bank (its curvature at the plan's airspeed,
   tan(phi) = -kappa V**2 / g) at the aircraft's progress: what Planner.command commands today.
@@ -102,7 +103,7 @@ class FollowingParams:
     max_correction: float = math.radians(10.0)
     """Bound of the L1 correction (rad of bank): ``guidance.max_correction``."""
     max_bank: float = math.radians(30.0)
-    """Bound of the total command (rad): ``limits.max_bank``."""
+    """Bound of the total command (rad): ``limits.max_bank - limits.command_margin``."""
     max_roll_rate: float = math.radians(10.0)
     """Bound of the command's rate (rad/s): ``limits.max_roll_rate``."""
 

@@ -397,7 +397,7 @@ def wind_sample_reason(w: WindSample) -> str:
 
 def following_params(cfg: GuidanceConfig) -> FollowingParams:
     """The path follower's parameters from a configuration."""
-    return FollowingParams(cfg.l1_period, cfg.l1_damping, cfg.max_correction, cfg.max_bank, cfg.max_roll_rate)
+    return FollowingParams(cfg.l1_period, cfg.l1_damping, cfg.max_correction, cfg.command_bank, cfg.max_roll_rate)
 
 
 def estimate_params(cfg: GuidanceConfig) -> GlideEstimateParams:

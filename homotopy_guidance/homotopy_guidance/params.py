@@ -185,6 +185,8 @@ PARAMS: tuple[Param, ...] = (
           0.001, 3.0, field="max_roll_rate"),
     Param("limits.planning_margin", math.radians(5.0), "rad", "plans bank at most limits.max_bank minus this, so "
           "that the path following has room to correct", 0.0, 0.5, field="planning_margin"),
+    Param("limits.command_margin", math.radians(2.5), "rad", "commands bank at most limits.max_bank minus this, so "
+          "that the autopilot's overshoot (in gusts) stays within limits.max_bank", 0.0, 0.5, field="command_margin"),
     Param("turn", "auto", "", "auto: solve both turn directions, take the lowest-cost plan within the limits",
           choices=("auto", "left", "right"), field="turn"),
     Param("solver.nodes", 100, "-", "discretisation nodes N", 4, 2000, field="nodes", live=False),

@@ -16,7 +16,7 @@ from homotopy_guidance.config import GuidanceConfig
 from homotopy_guidance.energy import GlideModel
 from homotopy_guidance.following import LOW_HEIGHT_BANK, FollowingParams, PathFollower, l1_correction
 from homotopy_guidance.glide_estimate import MIN_SPACING, GlideEstimateParams, GlideEstimator
-from homotopy_guidance.guidance import KEPT_NOTE, Guidance
+from homotopy_guidance.guidance import KEPT_NOTE, Guidance, following_params
 from homotopy_guidance.planner import Planner, StateSample, Status, prefer_branch, progress
 from homotopy_guidance.wind import WindSample
 
@@ -149,6 +149,15 @@ def guidance(cfg: GuidanceConfig = CFG) -> Guidance:
     return Guidance(Planner(cfg), replan_period=1.0, input_timeout=1.0)
 
 
+def test_the_command_stays_the_command_margin_inside_the_bank_limit():
+    plan = following_sim.arc_plan(radius=250.0, angle=1.5, airspeed=V)  # a plan banking 33 deg
+    follower = PathFollower(following_params(CFG))
+    for _ in range(200):  # at the roll-rate limit from wings level
+        c = follower.command(plan, plan.x[50], plan.y[50], plan.heading[50], V, 0.05)
+    assert abs(plan.bank_angle[50]) > CFG.max_bank > CFG.command_bank
+    assert abs(c.bank) == pytest.approx(CFG.max_bank - CFG.command_margin, abs=1e-12)
+
+
 def test_a_failed_replan_keeps_the_path_following_on_the_plan_in_force():
     g = guidance()
     g.accept(state(0.0), 0.0)
@@ -166,8 +175,9 @@ def test_a_failed_replan_keeps_the_path_following_on_the_plan_in_force():
     assert c.status is failed.status
     assert c.cross_track == pytest.approx(300.0, rel=0.01)
     assert c.correction > 0.0  # left of the path: bank right, back toward it
-    assert c.bank_angle == pytest.approx(max(min(plan.bank_angle[i] + c.correction, CFG.max_bank), -CFG.max_bank),
-                                         abs=math.radians(1.0))
+    bound = CFG.command_bank
+    expected = max(min(plan.bank_angle[i] + c.correction, bound), -bound)
+    assert c.bank_angle == pytest.approx(expected, abs=math.radians(1.0))
 
 
 def test_a_best_effort_path_replaces_the_plan_in_force_only_if_shorter_or_off_it():
