@@ -20,13 +20,13 @@ calls :meth:`Guidance.accept` and :meth:`Guidance.command`. No ROS import.
   from the plan in force (:meth:`Guidance.keeps`). One that is longer than what remains of a plan the
   aircraft is on is a worse way to spend too little height: in gusts, a plan that turns at the planning
   bank is soon out of reach of another at that bank (the shortest of those may be a loop), while the
-  follower still flies it within ``limits.max_bank``.
+  follower still flies it within its command limit (``limits.max_bank - limits.command_margin``).
 - *What the command does then*: the same as ever, the plan's feed-forward bank at the aircraft's
   progress plus the path following's bounded correction of the error
   (:class:`~homotopy_guidance.following.PathFollower`; ``guidance.l1_period``,
-  ``guidance.l1_damping``, ``guidance.max_correction``), within ``limits.max_bank`` (5 deg below
-  ``final.min_height``) and ``limits.max_roll_rate``. Wings level only without any plan, or on
-  STALE input.
+  ``guidance.l1_damping``, ``guidance.max_correction``), within ``limits.max_bank`` less
+  ``limits.command_margin`` (5 deg below ``final.min_height``) and ``limits.max_roll_rate``. Wings level
+  only without any plan, or on STALE input.
 - *Turn branch*: a replan keeps the branch in force (the candidate nearest what remains of the plan
   in force: turn direction, side of an S-turn) unless another cuts the cost by more than
   ``guidance.branch_hysteresis`` (:func:`~homotopy_guidance.planner.prefer_branch`).
