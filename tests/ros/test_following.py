@@ -302,3 +302,13 @@ def test_the_estimate_window_stays_small_at_any_input_rate():
             estimator.update(t, 40.0 * t, 0.0, 1500.0 - sink * t, 40.0, 0.0)
     assert fast.estimate == pytest.approx(slow.estimate, rel=0.01) and slow.estimate == pytest.approx(8.0, rel=0.02)
     assert len(fast._window) <= params.window / MIN_SPACING + 1
+
+
+@pytest.mark.parametrize("value", [0.0, -1.0, math.nan, math.inf])
+def test_a_gain_or_a_time_constant_not_finite_and_positive_is_refused_by_name(value):
+    with pytest.raises(ValueError, match=rf"^l1_damping must be finite and > 0, got {value}$"):
+        FollowingParams(l1_damping=value)
+    with pytest.raises(ValueError, match=rf"^window must be finite and > 0, got {value}$"):
+        GlideEstimateParams(GlideModel(10.0, 0.5), window=value)
+    with pytest.raises(ValueError, match=r"^glide_ratio must be finite and > 0, got -1.0$"):
+        GlideEstimateParams(GlideModel(-1.0, 0.5), window=value)
