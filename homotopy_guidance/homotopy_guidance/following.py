@@ -66,6 +66,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from homotopy_core import STANDARD_GRAVITY as G
+from homotopy_core.validation import require_positive
 
 from .frames import wrap_angle
 from .planner import Plan, progress
@@ -108,10 +109,8 @@ class FollowingParams:
     """Bound of the command's rate (rad/s): ``limits.max_roll_rate``."""
 
     def __post_init__(self) -> None:
-        for name in ("l1_period", "l1_damping", "max_correction", "max_bank", "max_roll_rate"):
-            value = getattr(self, name)
-            if not (math.isfinite(value) and value > 0.0):
-                raise ValueError(f"{name} must be finite and > 0, got {value}")
+        names = ("l1_period", "l1_damping", "max_correction", "max_bank", "max_roll_rate")
+        require_positive({name: getattr(self, name) for name in names})
 
 
 @dataclass(frozen=True)

@@ -51,6 +51,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from homotopy_core import STANDARD_GRAVITY as G
+from homotopy_core.validation import require_positive
 
 from .energy import GlideModel
 from .wind import Wind, air_heading
@@ -93,12 +94,9 @@ class GlideEstimateParams:
     """s: a longer gap between samples starts a new window."""
 
     def __post_init__(self) -> None:
-        positive = {"glide_ratio": self.model.ratio, "worse_time_constant": self.worse_time_constant,
-                    "better_time_constant": self.better_time_constant, "window": self.window,
-                    "min_distance": self.min_distance, "max_gap": self.max_gap}
-        for name, value in positive.items():
-            if not (math.isfinite(value) and value > 0.0):
-                raise ValueError(f"{name} must be finite and > 0, got {value}")
+        require_positive({"glide_ratio": self.model.ratio, "worse_time_constant": self.worse_time_constant,
+                          "better_time_constant": self.better_time_constant, "window": self.window,
+                          "min_distance": self.min_distance, "max_gap": self.max_gap})
         if not (math.isfinite(self.model.induced_share) and self.model.induced_share >= 0.0):
             raise ValueError(f"induced_share must be finite and >= 0, got {self.model.induced_share}")
         if not 0.0 <= self.estimate_weight <= 1.0:
