@@ -67,11 +67,16 @@ class SolveResult:
     cost: float
 
     @staticmethod
+    def outcome(status: SolveStatus, message: str, cost: float) -> dict[str, object]:
+        """The base fields of a result, for a solver's constructor: converged only for
+        :attr:`SolveStatus.SUCCESS`, ``status``, ``message`` and ``cost``."""
+        return {"converged": status is SolveStatus.SUCCESS, "status": status, "message": message, "cost": cost}
+
+    @staticmethod
     def failure(status: SolveStatus, reason: str) -> dict[str, object]:
-        """The base fields of a result that reached no solution, for a solver's constructor: not converged,
-        ``status``, the message "<the status's>: <reason>", cost NaN."""
-        return {"converged": False, "status": status, "message": f"{STATUS_MESSAGES[status]}: {reason}",
-                "cost": math.nan}
+        """The base fields of a result that reached no solution (``status`` other than SUCCESS), for a
+        solver's constructor: not converged, ``status``, the message "<the status's>: <reason>", cost NaN."""
+        return SolveResult.outcome(status, f"{STATUS_MESSAGES[status]}: {reason}", math.nan)
 
 
 @dataclass

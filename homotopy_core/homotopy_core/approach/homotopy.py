@@ -170,7 +170,7 @@ def _no_history(nodes: int) -> np.ndarray:
 def _result(problem: ApproachProblem, options: HomotopyOptions, run: _Run, costate_solves: int,
             history: np.ndarray | None, bound: int) -> ApproachResult:
     """Package a run; a SUCCESS of the iteration is downgraded if f is above tolerance."""
-    r, kappa, psi, x, y, u, lam, bc_error, cost, res_norm = run.unpacked
+    cost, res_norm = run.unpacked[-2:]
     status = run.status
     if status is SolveStatus.SUCCESS and not res_norm <= options.tol:
         status = SolveStatus.NOT_CONVERGED
@@ -178,11 +178,23 @@ def _result(problem: ApproachProblem, options: HomotopyOptions, run: _Run, costa
     if status is SolveStatus.NOT_CONVERGED:
         message += f" (|f| = {res_norm:.3g} > tol = {options.tol:.3g})" if run.alpha >= 1.0 else \
             f" (the step control used its budget at alpha = {run.alpha:.3f})"
+    return _packaged(problem, SolveResult.outcome(status, message, cost), run, costate_solves, history, bound)
+
+
+def _failed(problem: ApproachProblem, status: SolveStatus, reason: str, bound: int = 0) -> ApproachResult:
+    """Result for data the method cannot start from (NaN arrays, nothing solved)."""
+    n = problem.nodes if isinstance(problem.nodes, int) and problem.nodes > 0 else 1
+    per_node = [np.full(n + 1, np.nan) for _ in range(6)]  # r, kappa, psi, x, y, u
+    unpacked = (*per_node, np.full((n + 1, 4), np.nan), np.full(8, np.nan), math.nan, math.inf)
+    return _packaged(problem, SolveResult.failure(status, reason), _Run(status, 0, 0, 0.0, unpacked), 0, None, bound)
+
+
+def _packaged(problem: ApproachProblem, base: dict[str, object], run: _Run, costate_solves: int,
+              history: np.ndarray | None, bound: int) -> ApproachResult:
+    """ApproachResult of the base fields (:meth:`SolveResult.outcome` or ``failure``), a run's iterate and counts."""
+    r, kappa, psi, x, y, u, lam, bc_error, _, res_norm = run.unpacked
     return ApproachResult(
-        converged=status is SolveStatus.SUCCESS,
-        status=status,
-        message=message,
-        cost=cost,
+        **base,
         residual_norm=res_norm,
         bc_error=bc_error,
         linear_solves=run.linear_solves,
@@ -197,29 +209,6 @@ def _result(problem: ApproachProblem, options: HomotopyOptions, run: _Run, costa
         lam=lam,
         psi0=problem.psi0,
         history=history,
-        linear_solve_bound=bound,
-    )
-
-
-def _failed(problem: ApproachProblem, status: SolveStatus, reason: str, bound: int = 0) -> ApproachResult:
-    """Result for data the method cannot start from (NaN arrays, nothing solved)."""
-    n = problem.nodes if isinstance(problem.nodes, int) and problem.nodes > 0 else 1
-    nan = np.full(n + 1, np.nan)
-    return ApproachResult(
-        **SolveResult.failure(status, reason),
-        residual_norm=math.inf,
-        bc_error=np.full(8, np.nan),
-        linear_solves=0,
-        costate_solves=0,
-        fallback_solves=0,
-        r=nan.copy(),
-        kappa=nan.copy(),
-        psi=nan.copy(),
-        x=nan.copy(),
-        y=nan.copy(),
-        u=nan.copy(),
-        lam=np.full((n + 1, 4), np.nan),
-        psi0=problem.psi0,
         linear_solve_bound=bound,
     )
 

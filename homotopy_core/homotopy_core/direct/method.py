@@ -523,12 +523,9 @@ def _finish(
         f"{path.rejected} STEP-2 step(s) rejected" if path.rejected else "",
     ]
     return DirectResult(
-        converged=status is SolveStatus.SUCCESS,
-        status=status,
-        message="; ".join(filter(None, notes)),
+        **SolveResult.outcome(status, "; ".join(filter(None, notes)), cost),
         eta=eta,
         alpha=alpha,
-        cost=cost,
         cost_on_path=cost_on_path,
         constraint_norm=constraint_norm,
         linear_solves=counter.factorizations,
