@@ -32,19 +32,7 @@ import numpy as np
 import pytest
 from scipy.integrate import simpson, solve_bvp
 
-from homotopy_core import (
-    ApproachProblem,
-    HomotopyOptions,
-    SolveStatus,
-    guess_heading,
-    linear_solve_count,
-    regrid_guess,
-    solve,
-    solve_approach,
-    solve_both_turns,
-    straight_line_guess,
-    turn_branches,
-)
+import homotopy_core as hc
 from homotopy_core.approach.layout import PSI, split
 from homotopy_core.reference.discretisation import residual
 
@@ -61,7 +49,7 @@ BC_TOL = 1e-8
 
 @functools.cache
 def _homotopy(x0: float, y0: float, psi0: float, rf: float, nodes: int = 100):
-    return solve_approach(x0, y0, psi0, rf, nodes=nodes)
+    return hc.solve_approach(x0, y0, psi0, rf, nodes=nodes)
 
 
 def _rhs(_r: np.ndarray, s: np.ndarray) -> np.ndarray:
@@ -103,12 +91,12 @@ def _path_error(res, sol) -> float:
 def test_seed_case_converges_at_fixed_cost(case):
     res = _homotopy(*case)
     assert res.converged
-    assert res.status is SolveStatus.SUCCESS
+    assert res.status is hc.SolveStatus.SUCCESS
     assert res.residual_norm <= 1e-8
     assert res.bc_error.shape == (8,)
     assert np.abs(res.bc_error).max() <= BC_TOL
     # bounded work: the 80 RK4 solves, then Newton until the tolerance (the budget is 6)
-    assert 80 <= res.linear_solves <= res.linear_solve_bound == linear_solve_count() == 86
+    assert 80 <= res.linear_solves <= res.linear_solve_bound == hc.linear_solve_count() == 86
     assert res.costate_solves == 1
     for arr in (res.r, res.kappa, res.psi, res.x, res.y, res.u):
         assert arr.shape == (101,)
@@ -169,16 +157,16 @@ def test_fig3_turns_have_opposite_directions():
 
 @pytest.mark.parametrize("psi0", [PSI_RIGHT, PSI_LEFT, 0.3, -0.3, 2.0 * math.pi + 1.0, -7.0])
 def test_solve_both_turns_uses_turn_branches(psi0):
-    right_psi, left_psi = turn_branches(psi0)
+    right_psi, left_psi = hc.turn_branches(psi0)
     assert 0.0 <= right_psi < 2.0 * math.pi
     assert -2.0 * math.pi <= left_psi < 0.0
     assert right_psi - left_psi == pytest.approx(2.0 * math.pi, abs=1e-12)
     assert math.remainder(right_psi - psi0, 2.0 * math.pi) == pytest.approx(0.0, abs=1e-12)
-    pair = solve_both_turns(X0, Y0, psi0, 3.0)
+    pair = hc.solve_both_turns(X0, Y0, psi0, 3.0)
     assert pair.right.psi0 == right_psi
     assert pair.left.psi0 == left_psi
     for res, branch in ((pair.right, right_psi), (pair.left, left_psi)):
-        direct = solve_approach(X0, Y0, branch, 3.0)
+        direct = hc.solve_approach(X0, Y0, branch, 3.0)
         np.testing.assert_array_equal(res.x, direct.x)
         assert res.status is direct.status
 
@@ -186,13 +174,13 @@ def test_solve_both_turns_uses_turn_branches(psi0):
 @pytest.mark.parametrize("psi0", [math.inf, -math.inf, math.nan])
 def test_solve_both_turns_reports_a_non_finite_heading(psi0):
     """Before, math.fmod(inf, 2 pi) raised out of solve_both_turns (and the CLI)."""
-    pair = solve_both_turns(X0, Y0, psi0, 3.0)
-    assert pair.right.status is pair.left.status is SolveStatus.INVALID_INPUT
+    pair = hc.solve_both_turns(X0, Y0, psi0, 3.0)
+    assert pair.right.status is pair.left.status is hc.SolveStatus.INVALID_INPUT
 
 
 def test_recorded_history_of_a_failed_solve_is_nan_from_where_it_stopped():
     """Before, the steps a failed solve never reached held whatever memory np.empty gave."""
-    res = solve_approach(X0, Y0, PSI_RIGHT, 2.0, nodes=20, kappa0=1e300, record=True)
+    res = hc.solve_approach(X0, Y0, PSI_RIGHT, 2.0, nodes=20, kappa0=1e300, record=True)
     assert not res.converged
     reached = np.isfinite(res.history).all(axis=(1, 2))
     assert not reached.all() and np.isnan(res.history[~reached]).all()
@@ -200,14 +188,14 @@ def test_recorded_history_of_a_failed_solve_is_nan_from_where_it_stopped():
 
 
 def test_solve_both_turns_passes_options_through():
-    pair = solve_both_turns(X0, Y0, PSI_RIGHT, 3.0, nodes=40, steps=10, newton_steps=3)
+    pair = hc.solve_both_turns(X0, Y0, PSI_RIGHT, 3.0, nodes=40, steps=10, newton_steps=3)
     for res in pair:
         assert res.r.shape == (41,)
-        assert 40 < res.linear_solves <= res.linear_solve_bound == linear_solve_count(10, 3) == 43
+        assert 40 < res.linear_solves <= res.linear_solve_bound == hc.linear_solve_count(10, 3) == 43
 
 
 def test_record_history_runs_from_straight_line_to_solution():
-    res = solve_approach(*FIG1, record=True)
+    res = hc.solve_approach(*FIG1, record=True)
     assert res.converged
     assert res.history.shape == (20 + 1, 2, 100 + 1)
     s = np.linspace(1.0, 0.0, 101)
@@ -221,7 +209,7 @@ def test_record_history_runs_from_straight_line_to_solution():
 
 
 def test_record_history_length_follows_steps():
-    res = solve_approach(*FIG1, steps=8, nodes=30, record=True)
+    res = hc.solve_approach(*FIG1, steps=8, nodes=30, record=True)
     assert res.history.shape == (9, 2, 31)
 
 
@@ -232,8 +220,8 @@ def test_warm_start_from_a_point_on_the_previous_path():
     k = 30
     case = (float(first.x[k]), float(first.y[k]), float(first.psi[k]), first.rf - float(first.r[k]))
     assert case[3] == pytest.approx(1.4)
-    warm = solve_approach(*case, guess=first)
-    cold = solve_approach(*case)
+    warm = hc.solve_approach(*case, guess=first)
+    cold = hc.solve_approach(*case)
     assert warm.converged and cold.converged
     assert warm.costate_solves == 0 and cold.costate_solves == 1
     assert 80 <= warm.linear_solves <= 86 and 80 <= cold.linear_solves <= 86
@@ -246,10 +234,10 @@ def test_warm_start_from_a_point_on_the_previous_path():
 
 def test_regrid_guess_of_the_same_problem_is_the_solution():
     res = _homotopy(*FIG1)
-    problem = ApproachProblem(*FIG1)
-    z = regrid_guess(res, problem)
+    problem = hc.ApproachProblem(*FIG1)
+    z = hc.regrid_guess(res, problem)
     assert np.abs(residual(z, problem)).max() <= 1e-8
-    assert np.abs(residual(straight_line_guess(problem), problem)).max() > 1e-2  # control: 0.024
+    assert np.abs(residual(hc.straight_line_guess(problem), problem)).max() > 1e-2  # control: 0.024
 
 
 def test_scale_invariance_in_units_twice_as_large():
@@ -259,11 +247,11 @@ def test_scale_invariance_in_units_twice_as_large():
     too: the regridded guess (length_scale = L_old / L_new = 1/2) already solves the new
     problem, and solving from it or from a cold start gives the scaled Fig. 1 solution."""
     old = _homotopy(*FIG1)
-    problem = ApproachProblem(X0 / 2, Y0 / 2, PSI_RIGHT, FIG1[3] / 2)
-    z = regrid_guess(old, problem, length_scale=0.5)
+    problem = hc.ApproachProblem(X0 / 2, Y0 / 2, PSI_RIGHT, FIG1[3] / 2)
+    z = hc.regrid_guess(old, problem, length_scale=0.5)
     assert np.abs(residual(z, problem)).max() <= 1e-10
-    warm = solve(problem, guess=old, guess_length_scale=0.5)
-    cold = solve(problem)
+    warm = hc.solve(problem, guess=old, guess_length_scale=0.5)
+    cold = hc.solve(problem)
     for new in (warm, cold):
         assert new.converged
         np.testing.assert_allclose(new.r, old.r / 2, rtol=1e-14, atol=1e-15)
@@ -281,19 +269,19 @@ def test_scale_invariance_in_units_twice_as_large():
                          ids=["whole", "tail", "tail-other-units", "longer-than-the-path"])
 def test_guess_heading_is_the_initial_heading_of_the_regridded_guess(rf, scale):
     old = _homotopy(*FIG1)
-    problem = ApproachProblem(X0 * scale, Y0 * scale, PSI_RIGHT, rf)
-    psi0_of_guess = split(regrid_guess(old, problem, length_scale=scale), problem.nodes)[0][0, PSI]
-    assert guess_heading(old, rf, scale) == pytest.approx(psi0_of_guess, abs=1e-14)
+    problem = hc.ApproachProblem(X0 * scale, Y0 * scale, PSI_RIGHT, rf)
+    psi0_of_guess = split(hc.regrid_guess(old, problem, length_scale=scale), problem.nodes)[0][0, PSI]
+    assert hc.guess_heading(old, rf, scale) == pytest.approx(psi0_of_guess, abs=1e-14)
 
 
 def test_regrid_guess_in_other_units_without_scaling_is_wrong():
     """Control for the test above: ignoring the unit change (length_scale = 1) is not a solution."""
     old = _homotopy(*FIG1)
-    problem = ApproachProblem(X0 / 2, Y0 / 2, PSI_RIGHT, FIG1[3] / 2)
-    assert np.abs(residual(regrid_guess(old, problem), problem)).max() > 0.1
+    problem = hc.ApproachProblem(X0 / 2, Y0 / 2, PSI_RIGHT, FIG1[3] / 2)
+    assert np.abs(residual(hc.regrid_guess(old, problem), problem)).max() > 0.1
 
 
-def _assert_failed(res, status: SolveStatus) -> None:
+def _assert_failed(res, status: hc.SolveStatus) -> None:
     assert res.converged is False
     assert res.status is status
     assert res.message
@@ -313,16 +301,16 @@ def _assert_failed(res, status: SolveStatus) -> None:
     ids=["x0-nan", "y0-inf", "psi0-minus-inf", "rf-nan", "rf-inf", "rf-negative", "rf-zero"],
 )
 def test_bad_data_is_invalid_input(case):
-    res = solve_approach(*case)
-    _assert_failed(res, SolveStatus.INVALID_INPUT)
+    res = hc.solve_approach(*case)
+    _assert_failed(res, hc.SolveStatus.INVALID_INPUT)
     assert res.linear_solves == 0
     assert math.isnan(res.cost)
 
 
 @pytest.mark.parametrize("rf", [0.5, math.hypot(X0, Y0)], ids=["shorter", "equal"])
 def test_downrange_not_longer_than_distance_is_infeasible(rf):
-    res = solve_approach(X0, Y0, PSI_RIGHT, rf)
-    _assert_failed(res, SolveStatus.INFEASIBLE)
+    res = hc.solve_approach(X0, Y0, PSI_RIGHT, rf)
+    _assert_failed(res, hc.SolveStatus.INFEASIBLE)
     assert res.linear_solves == 0
 
 
@@ -332,30 +320,30 @@ def test_downrange_not_longer_than_distance_is_infeasible(rf):
     ids=["nodes2", "nodes3", "steps0", "steps-neg", "newton-neg", "tol0", "tol-nan"],
 )
 def test_bad_options_are_invalid_input(kwargs):
-    _assert_failed(solve_approach(*FIG1, **kwargs), SolveStatus.INVALID_INPUT)
+    _assert_failed(hc.solve_approach(*FIG1, **kwargs), hc.SolveStatus.INVALID_INPUT)
 
 
 @pytest.mark.parametrize("scale", [1e155, 1e300], ids=["h2-overflows", "h-huge"])
 def test_overflowing_costate_estimate_is_reported(scale):
     """Finite data at a scale where the normal equations overflow (h**2 = inf): the costate
     estimate fails inside the compiled cold start, and the result says so, unsolved."""
-    res = solve_approach(-scale, 0.5, 2.0, 10.0 * scale)
-    _assert_failed(res, SolveStatus.SINGULAR_JACOBIAN)
+    res = hc.solve_approach(-scale, 0.5, 2.0, 10.0 * scale)
+    _assert_failed(res, hc.SolveStatus.SINGULAR_JACOBIAN)
     assert "costate estimate" in res.message
     assert res.linear_solves == res.costate_solves == 0
 
 
 def test_non_finite_guess_is_reported():
-    failed = solve_approach(math.nan, Y0, PSI_RIGHT, 2.0)
-    res = solve(ApproachProblem(*FIG1), guess=failed)
-    _assert_failed(res, SolveStatus.NON_FINITE)
+    failed = hc.solve_approach(math.nan, Y0, PSI_RIGHT, 2.0)
+    res = hc.solve(hc.ApproachProblem(*FIG1), guess=failed)
+    _assert_failed(res, hc.SolveStatus.NON_FINITE)
 
 
 @pytest.mark.parametrize("scale", [0.0, -1.0, math.inf, math.nan, "1"])
 def test_a_guess_length_scale_that_is_not_positive_is_invalid_input(scale):
     """Before, -1 came back SINGULAR_JACOBIAN and 0 NON_FINITE: the caller's error, not the solver's."""
-    res = solve(ApproachProblem(*FIG1), guess=solve_approach(*FIG1), guess_length_scale=scale)
-    _assert_failed(res, SolveStatus.INVALID_INPUT)
+    res = hc.solve(hc.ApproachProblem(*FIG1), guess=hc.solve_approach(*FIG1), guess_length_scale=scale)
+    _assert_failed(res, hc.SolveStatus.INVALID_INPUT)
 
 
 @pytest.mark.parametrize(
@@ -366,33 +354,33 @@ def test_a_guess_length_scale_that_is_not_positive_is_invalid_input(scale):
 def test_truncated_homotopy_is_not_converged(case):
     """One RK4 step and no Newton step cannot reach 1e-8 (measured |f| = 0.24 to 9e4): the
     result must say so, with all the work of that option set."""
-    res = solve(ApproachProblem(*case), HomotopyOptions(steps=1, newton_steps=0))
-    _assert_failed(res, SolveStatus.NOT_CONVERGED)
+    res = hc.solve(hc.ApproachProblem(*case), hc.HomotopyOptions(steps=1, newton_steps=0))
+    _assert_failed(res, hc.SolveStatus.NOT_CONVERGED)
     assert res.residual_norm > 1e-8
     assert "tol" in res.message
-    assert res.linear_solves == linear_solve_count(1, 0) == 4
+    assert res.linear_solves == hc.linear_solve_count(1, 0) == 4
 
 
 def test_linear_solve_count_is_known_before_solving():
-    assert linear_solve_count() == 86 == HomotopyOptions().linear_solves
-    assert linear_solve_count(10, 0) == 40
-    assert linear_solve_count(20, 2) == 82
+    assert hc.linear_solve_count() == 86 == hc.HomotopyOptions().linear_solves
+    assert hc.linear_solve_count(10, 0) == 40
+    assert hc.linear_solve_count(20, 2) == 82
 
 
 def test_newton_stops_at_the_tolerance_or_uses_its_budget():
     """The same data give the same iterates; a converged solve stops Newton once |f| <= tol,
     one that does not converge used every Newton step of its budget."""
-    converged = solve_approach(*FIG1)
-    again = solve_approach(*FIG1)
+    converged = hc.solve_approach(*FIG1)
+    again = hc.solve_approach(*FIG1)
     assert converged.converged and converged.linear_solves < converged.linear_solve_bound
     assert again.linear_solves == converged.linear_solves and np.array_equal(again.x, converged.x)
-    short = solve(ApproachProblem(*FIG1), HomotopyOptions(steps=1, newton_steps=2))
-    assert short.status is SolveStatus.NOT_CONVERGED and short.linear_solves == short.linear_solve_bound == 6
+    short = hc.solve(hc.ApproachProblem(*FIG1), hc.HomotopyOptions(steps=1, newton_steps=2))
+    assert short.status is hc.SolveStatus.NOT_CONVERGED and short.linear_solves == short.linear_solve_bound == 6
 
 
 def test_numpy_scalars_and_whole_floats_are_accepted() -> None:
-    ref = solve_approach(-1.0, -0.5, 3 * math.pi / 4, 2.0)
-    res = solve_approach(
+    ref = hc.solve_approach(-1.0, -0.5, 3 * math.pi / 4, 2.0)
+    res = hc.solve_approach(
         np.float32(-1.0), np.int64(-1) / 2, np.float64(3 * math.pi / 4), np.int64(2), nodes=100.0, steps=np.int32(20)
     )
     assert res.converged
@@ -401,26 +389,26 @@ def test_numpy_scalars_and_whole_floats_are_accepted() -> None:
 
 @pytest.mark.parametrize("bad", [{"nodes": None}, {"nodes": 100.5}, {"steps": None}, {"newton_steps": "2"}])
 def test_non_numeric_options_are_reported(bad: dict) -> None:
-    res = solve_approach(-1.0, -0.5, 3 * math.pi / 4, 2.0, **bad)
-    assert res.status is SolveStatus.INVALID_INPUT and not res.converged
+    res = hc.solve_approach(-1.0, -0.5, 3 * math.pi / 4, 2.0, **bad)
+    assert res.status is hc.SolveStatus.INVALID_INPUT and not res.converged
 
 
 def test_straight_in_heading_zero_is_solved_not_raised() -> None:
-    res = solve_approach(-1.0, 0.0, 0.0, 1.05)
+    res = hc.solve_approach(-1.0, 0.0, 0.0, 1.05)
     assert res.converged, res.message
     assert np.abs(res.bc_error).max() <= 1e-8
 
 
 def test_turn_branches_stay_in_their_ranges_for_tiny_negative_headings() -> None:
-    right, left = turn_branches(-1e-17)
+    right, left = hc.turn_branches(-1e-17)
     assert 0.0 <= right < 2 * math.pi and -2 * math.pi <= left < 0.0
 
 
 def test_initial_curvature_is_met_and_continues_a_turn() -> None:
     """kappa(0) = kappa0 generalises the seed's wings-level start (a replan mid-turn)."""
-    base = solve_approach(-1.0, -0.5, 3 * math.pi / 4, 2.0)
+    base = hc.solve_approach(-1.0, -0.5, 3 * math.pi / 4, 2.0)
     k = 12
-    mid = solve_approach(base.x[k], base.y[k], base.psi[k], base.rf - base.r[k], kappa0=base.kappa[k], nodes=100 - k)
+    mid = hc.solve_approach(base.x[k], base.y[k], base.psi[k], base.rf - base.r[k], kappa0=base.kappa[k], nodes=100 - k)
     assert mid.converged, mid.message
     assert mid.kappa[0] == pytest.approx(base.kappa[k], abs=1e-10)
     # Bellman: the tail of an optimum is the optimum of the tail problem (same grid nodes).
