@@ -65,6 +65,13 @@ def _axes_path(ax: Axes, title: str) -> None:
     ax.grid(True, alpha=0.3)
 
 
+def _grid_and_legend(axes: Sequence[Axes], loc: str) -> None:
+    """The light grid and a small legend at ``loc`` on each of ``axes`` (the figures with side-by-side panels)."""
+    for ax in axes:
+        ax.grid(True, alpha=0.3)
+        ax.legend(loc=loc, fontsize="small")
+
+
 def _draw_start_and_threshold(ax: Axes, x0: float, y0: float, psi0: float) -> None:
     """Initial position with its heading arrow, threshold at the origin with the runway (+x)."""
     ax.annotate(
@@ -237,9 +244,7 @@ def figure_7(path: Path, nodes: int = 50) -> list[LaunchResult]:
     ax_alpha.set_title("against α (dotted: extrapolated singular α*)")
     ax_cost.set_xlabel("vx(1) on the STEP-2 path (nondimensional)")
     ax_cost.set_title("against the cost: one path for every J1")
-    for ax in (ax_alpha, ax_cost):
-        ax.grid(True, alpha=0.3)
-        ax.legend(loc="lower left", fontsize="small")
+    _grid_and_legend((ax_alpha, ax_cost), "lower left")
     fig.suptitle("Ueno, Fig. 7: determinant of the matrix inverted in Eq. 30 (STEP-2, J1 = 1.0)")
     fig.savefig(path, dpi=DPI, bbox_inches="tight")
     return results
@@ -292,9 +297,7 @@ def plot_launch(result: LaunchResult, path: Path | str) -> None:
     ax_theta.set_xlabel("time t (nondimensional)")
     ax_theta.set_ylabel("thrust angle θ (deg)")
     ax_theta.set_title("thrust angle")
-    for ax in (ax_path, ax_theta):
-        ax.grid(True, alpha=0.3)
-        ax.legend(loc="best", fontsize="small")
+    _grid_and_legend((ax_path, ax_theta), "best")
     fig.savefig(path, dpi=DPI, bbox_inches="tight")
 
 
