@@ -25,11 +25,14 @@ from .approach.limits import BarrierOptions, Limits
 from .approach.options import HomotopyOptions
 from .approach.planning import (
     GEOMETRIC_TURN,
+    LIMITS_INSIDE,
     Candidate,
     PlanOptions,
     PlanOutcome,
     plan,
     plan_bound,
+    plan_with_limits,
+    plan_with_limits_bound,
     resize,
     resize_bound,
 )
@@ -46,6 +49,7 @@ __all__ = [
     "BarrierOptions",
     "Candidate",
     "GEOMETRIC_TURN",
+    "LIMITS_INSIDE",
     "GeometricPath",
     "Limits",
     "PlanOptions",
@@ -69,6 +73,8 @@ __all__ = [
     "max_curvature",
     "plan",
     "plan_bound",
+    "plan_with_limits",
+    "plan_with_limits_bound",
     "resize",
     "resize_bound",
     "radius_for",

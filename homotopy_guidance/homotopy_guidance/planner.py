@@ -345,8 +345,9 @@ class Planner:
         return bound + (self._balance_bound(turn) if self.cfg.downrange_mode == "glide" else 0)
 
     def _balance_bound(self, turn: str) -> int:
-        """Most linear solves of the energy balance (:meth:`_balance`): its re-solves and one cold plan."""
-        return ENERGY_ITERATIONS * hc.resize_bound(self.options) + hc.plan_bound(self.options, turn, warm=False)
+        """Most linear solves of the energy balance (:meth:`_balance`): its re-solves and one replan."""
+        return (ENERGY_ITERATIONS * hc.resize_bound(self.options) + hc.plan_with_limits_bound(self.options)
+                + hc.plan_bound(self.options, turn, warm=False))
 
     def plan(self, s: StateSample, previous: Plan | None = None, downrange: float = 0.0, turn: str = "") -> Plan:
         """Plan from a state; never raises. ``downrange`` > 0 (m, the final included) gives the path
@@ -478,7 +479,7 @@ class Planner:
         """Glide mode: re-solve the length until the path's height, turns included, is the goal's.
 
         Each re-solve is a warm :func:`homotopy_core.resize` of the best candidate; if one loses it (a
-        barrier solution moved too far), the length is planned again cold, once.
+        barrier solution moved too far), the length is planned again, once (:meth:`_replan`).
         """
         unit, v = self._unit(s), speed(s, self.cfg)
         solves, bound = outcome.linear_solves, outcome.linear_solve_bound + self._balance_bound(turn)
@@ -496,9 +497,23 @@ class Planner:
             outcome = hc.resize(problem, best, self.options)
             solves += outcome.linear_solves
             if outcome.best is None and outcome.status is not hc.SolveStatus.INFEASIBLE and not replanned:
-                outcome, replanned = hc.plan(problem, self.options, turn=turn), True
+                outcome, replanned = self._replan(problem, best.stage, turn), True
                 solves += outcome.linear_solves
         return problem, replace(outcome, linear_solves=solves, linear_solve_bound=bound), goal
+
+    def _replan(self, problem: hc.ApproachProblem, stage: str, turn: str) -> hc.PlanOutcome:
+        """The length planned again after a resize lost ``stage``'s candidate: cold, and for a barrier
+        solution first by :func:`homotopy_core.plan_with_limits` alone (the unconstrained stage gave no path
+        within the limits a little longer, and would cost twice as much; measured over `make
+        envelope-energy`'s 4000 states: the same plans, 3 in 4 of these replans without the cold one)."""
+        solves = 0
+        if stage == hc.LIMITS_INSIDE:
+            outcome = hc.plan_with_limits(problem, self.options, turn=turn)
+            if outcome.best is not None:
+                return outcome
+            solves = outcome.linear_solves
+        outcome = hc.plan(problem, self.options, turn=turn)
+        return replace(outcome, linear_solves=outcome.linear_solves + solves)
 
     def _choose(self, s: StateSample, goal: Goal, problem: hc.ApproachProblem, outcome: hc.PlanOutcome,
                 turn: str, t0: float) -> Plan:

@@ -144,6 +144,23 @@ def test_the_bound_is_known_before_solving():
         assert outcome.linear_solves <= outcome.linear_solve_bound
 
 
+def test_stage_3_alone_gives_the_plans_limits_inside_candidate_at_its_own_bound():
+    """plan_with_limits is plan's stage 3 without stage 2: the same candidate where stage 3 gave the plan,
+    its solves within plan_with_limits_bound (part of plan_bound), INFEASIBLE below D at no solve."""
+    options = hc.PlanOptions()
+    for state in (TIGHT_BANK, NEAR_D):
+        problem = problem_of(state)
+        full, alone = hc.plan(problem, options), hc.plan_with_limits(problem, options)
+        check_best(alone, problem)
+        assert alone.best.stage == LIMITS_INSIDE and len(alone.candidates) == 1
+        assert np.array_equal(alone.best.result.kappa, full.best.result.kappa)
+        assert alone.linear_solves < full.linear_solves
+        assert alone.linear_solve_bound == hc.plan_with_limits_bound(options)
+    assert hc.plan_with_limits_bound(options) < hc.plan_bound(options, "auto", warm=False)
+    below = hc.plan_with_limits(problem_of(BELOW_D), options)
+    assert below.status is hc.SolveStatus.INFEASIBLE and below.linear_solves == 0
+
+
 def test_the_same_input_gives_the_same_iterates():
     first, again = hc.plan(problem_of(TIGHT_BANK)), hc.plan(problem_of(TIGHT_BANK))
     assert first.linear_solves == again.linear_solves

@@ -125,6 +125,28 @@ def test_the_solves_stay_within_the_bound(height):
     assert plan.linear_solves <= plan.linear_solve_bound == PLANNER.solve_bound(warm=False)
 
 
+def test_a_barrier_solution_the_balance_loses_is_planned_again_with_the_limits_inside_alone(monkeypatch):
+    """State 876 of `make envelope-energy`: the first plan's best is a barrier solution, the balance's first
+    resize (5 % shorter) loses it, and stage 3 alone plans that length again (not the full cold plan)."""
+    calls = {"plan": 0, "plan_with_limits": 0}
+
+    def counting(name: str):
+        solve = getattr(hc, name)
+
+        def counted(*args, **kwargs):
+            calls[name] += 1
+            return solve(*args, **kwargs)
+        return counted
+
+    for name in calls:
+        monkeypatch.setattr(hc, name, counting(name))
+    plan = PLANNER.plan(state(-85.73, 1404.78, 0.6952, 692.06, 55.907, 0.12579))
+    assert plan.ok, plan.message
+    assert calls == {"plan": 1, "plan_with_limits": 1}
+    assert plan.linear_solves <= plan.linear_solve_bound == PLANNER.solve_bound(warm=False)
+    assert plan.height_margin == pytest.approx(CFG.reserve, abs=1.0)
+
+
 def test_the_point_mass_glides_by_the_same_model():
     """The sim's point mass with f = 0.5 loses, in a steady 25 deg turn, the height the planner's model says."""
     bank = math.radians(25.0)

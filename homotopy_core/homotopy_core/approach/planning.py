@@ -168,10 +168,15 @@ def plan_bound(options: PlanOptions, turn: str = "auto", warm: bool = True) -> i
     branches = sides * (1 + (EXTRA_TURNS if options.extra_branches else 0))
     fine = options.fine_factor if options.fine_factor > 1 else 0
     one = solve_bound(options.homotopy) + fine * solve_bound(options.refine)
-    constrained = (solve_bound(options.limits_homotopy, options.barrier)
-                   + fine * solve_bound(options.refine, options.barrier))
+    constrained = plan_with_limits_bound(options)
     warm_start = max(one, constrained) if warm else 0
     return branches * one + int(options.limits_inside) * constrained + warm_start
+
+
+def plan_with_limits_bound(options: PlanOptions) -> int:
+    """Most linear solves of one :func:`plan_with_limits` (its refinement included)."""
+    fine = options.fine_factor if options.fine_factor > 1 else 0
+    return solve_bound(options.limits_homotopy, options.barrier) + fine * solve_bound(options.refine, options.barrier)
 
 
 def resize_bound(options: PlanOptions) -> int:
@@ -332,6 +337,25 @@ def plan(problem: ApproachProblem, options: PlanOptions | None = None, *, turn: 
     _solve_base(work, turn, previous, previous_scale, loops)
     if not work.found() and options.limits_inside:
         _solve_with_limits(work, turn)
+    return _outcome(work, d, bound)
+
+
+def plan_with_limits(problem: ApproachProblem, options: PlanOptions | None = None, *, turn: str = "auto",
+                     record: bool = False) -> PlanOutcome:
+    """Stage 3 of :func:`plan` alone (module docstring): the limits inside, from the geometric path.
+
+    For a problem next to one whose best candidate came from stage 3: there stage 2 gave no path
+    within the limits, and a little shorter (an energy balance, which shortens the path by what its
+    turns cost) it will not either. Parameters and result as :func:`plan`'s; INFEASIBLE below D;
+    its linear solves are at most :func:`plan_with_limits_bound`.
+    """
+    options = options or PlanOptions()
+    bound = plan_with_limits_bound(options)
+    d, refused = _screen(problem, turn, bound)
+    if refused is not None:
+        return refused
+    work = _Work(problem, options, record)
+    _solve_with_limits(work, turn)
     return _outcome(work, d, bound)
 
 
