@@ -837,6 +837,20 @@ class Progress:
         print(("\r" if self.tty else "") + text, end=end, file=sys.stderr, flush=True)
 
 
+class _UnmadeFutureCancel(logging.Filter):
+    """Drops the one log record of distributed's ``sync`` (2026.11.0) cancelling, on a Ctrl-C, a future it had
+    not made yet: its ``cancel`` callback raises NameError and tornado logs it with a traceback. Nothing is
+    lost (the wait it belonged to was interrupted anyway); the user sees the sweep's own message only."""
+
+    def filter(self, record: logging.LogRecord) -> bool:
+        error = record.exc_info[1] if record.exc_info else None
+        return not (isinstance(error, NameError) and "sync.<locals>.cancel" in record.getMessage())
+
+
+_TORNADO_LOG = logging.getLogger("tornado.application")
+"""Where tornado logs an exception of a callback of the client's event loop."""
+
+
 @contextlib.contextmanager
 def _sigint_ignored() -> Iterator[None]:
     """SIGINT ignored meanwhile (in the main thread): worker processes started now inherit it, so a Ctrl-C
@@ -857,6 +871,8 @@ def dask_client(workers: int, scheduler: str | None) -> Iterator[tuple[Any, str]
     warmed, and their code fingerprint (UsageError if they differ)."""
     from dask.distributed import Client, LocalCluster
 
+    if not any(isinstance(f, _UnmadeFutureCancel) for f in _TORNADO_LOG.filters):
+        _TORNADO_LOG.addFilter(_UnmadeFutureCancel())
     cluster = None
     try:
         if scheduler:

@@ -10,6 +10,7 @@ corrupted plans, and the feasibility bounds must label known states right, plugg
 from __future__ import annotations
 
 import json
+import logging
 import math
 import os
 import signal
@@ -141,6 +142,28 @@ def test_resume_after_a_stop_gives_the_uninterrupted_counts(clusters, reference,
     assert envelope.main([*args, "--resume"]) in (0, EXIT_FALSE_OK)
     again = _summary(tmp_path, "cut")
     assert again["run"]["throughput"]["plans"] == 0 and _counts(again) == _counts(ref)
+
+
+def _callback_error(error: Exception, callback: str) -> logging.LogRecord:
+    """The record tornado's IOLoop logs for a callback that raised ``error``."""
+    try:
+        raise error
+    except Exception:
+        info = sys.exc_info()
+    return logging.LogRecord("tornado.application", logging.ERROR, "ioloop.py", 756, "Exception in callback %r",
+                             (callback,), info)
+
+
+def test_only_the_ctrl_c_error_of_distributed_sync_is_dropped_from_the_log() -> None:
+    """distributed's sync() cancels on a Ctrl-C a future it may not have made yet (NameError in its cancel
+    callback, logged with a traceback by tornado: seen in the SIGINT test below); any other error is kept."""
+    drop = envelope._UnmadeFutureCancel()
+    cancel = "functools.partial(<function sync.<locals>.cancel at 0x7f4bddea53a0>)"
+    unmade = NameError("cannot access free variable 'future' where it is not associated with a value")
+    assert not drop.filter(_callback_error(unmade, cancel))
+    assert drop.filter(_callback_error(ValueError("other"), cancel))
+    assert drop.filter(_callback_error(unmade, "functools.partial(<function f at 0x7f>)"))
+    assert drop.filter(logging.LogRecord("tornado.application", logging.ERROR, "x.py", 1, cancel, (), None))
 
 
 def test_sigint_keeps_the_finished_chunks_and_resume_completes(clusters, tmp_path) -> None:
