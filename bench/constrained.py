@@ -1,4 +1,5 @@
-"""Constrained planning over the envelope (issue 14): the planner against CasADi + IPOPT with the same limits.
+"""Constrained planning over the envelope (issues 14 and 17): the planner against CasADi + IPOPT with the same
+limits, and gliding.
 
 One process, one part after the other:
 
@@ -16,6 +17,11 @@ One process, one part after the other:
    tan(phi) = tan(max_bank) kappa / K), from :data:`STARTS`. IPOPT is local: its reference is
    the lowest cost over the starts that it reports solved. The cost gap is
    (J_plan - J_ipopt) / J_ipopt.
+3. Gliding (issue 17): as many seeded states of the envelope tool's ``--energy`` sweep (the same
+   dimensions, at the node's default glide ratio and reserve; each state's height gives its length),
+   each planned by the node's planner in glide mode, the energy balance included, after part 1 in
+   the same process. Its worst-case linear solves are printed first. Per plan: the wall time of
+   ``Planner.plan``, one plan after the other, as the node's planning worker makes them.
 """
 
 from __future__ import annotations
@@ -23,12 +29,12 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
 import homotopy_core as hc
-from homotopy_guidance.envelope import DubinsBound, EnvelopeState, Label, SweepSpec, planner_for, verify_plan
+from homotopy_guidance.envelope import DubinsBound, Energy, EnvelopeState, Label, SweepSpec, planner_for, verify_plan
 from homotopy_guidance.planner import Plan, Status
 
 ACTIVE_SHARE = 0.99
@@ -64,6 +70,14 @@ class PlanRow:
 
 
 @dataclass
+class GlideRow:
+    """One state of the glide-mode part: its plan and the wall time of ``Planner.plan``."""
+
+    plan: Plan
+    seconds: float
+
+
+@dataclass
 class Comparison:
     """One OK plan against IPOPT from each start (SI costs, m/s**... as the plan's ``cost``)."""
 
@@ -93,6 +107,9 @@ class ConstrainedRun:
     """Worst-case linear solves of one plan, known before solving."""
     rows: list[PlanRow]
     comparisons: list[Comparison]
+    glide_bound: int = 0
+    """Worst-case linear solves of one plan gliding (part 3), known before solving."""
+    glide: list[GlideRow] = field(default_factory=list)
 
     def labelled(self, label: Label) -> list[PlanRow]:
         return [r for r in self.rows if r.label is label]
@@ -193,6 +210,19 @@ def plan_rows(spec: SweepSpec, progress: Callable[[int], None]) -> list[PlanRow]
     return rows
 
 
+def glide_rows(spec: SweepSpec, progress: Callable[[int], None]) -> list[GlideRow]:
+    """Plan every state of ``spec`` (an ``--energy`` sweep) gliding, in this process."""
+    rows = []
+    for i in range(spec.states):
+        state = spec.state(i)
+        planner, sample = state.planner(), state.sample()
+        t0 = time.perf_counter()
+        plan = planner.plan(sample)
+        rows.append(GlideRow(plan, time.perf_counter() - t0))
+        progress(i + 1)
+    return rows
+
+
 def compared_rows(rows: list[PlanRow], count: int) -> list[PlanRow]:
     """``count`` OK plans: half with a limit active, the rest without, in sample order."""
     ok = [r for r in rows if r.plan.ok and r.verified]
@@ -231,8 +261,13 @@ def run_constrained(states: int, compared: int, seed: int = 1) -> ConstrainedRun
     bound = hc.plan_bound(planner.options, planner.cfg.turn, warm=False)
     print(f"constrained planning: worst-case linear solves per plan (known before solving): {bound}", flush=True)
     rows = plan_rows(spec, _progress("plans", states))
+    gliding = replace(spec, energy=Energy())
+    glide_bound = gliding.state(0).planner().solve_bound(warm=False)
+    print(f"gliding: worst-case linear solves per plan (known before solving): {glide_bound}", flush=True)
+    glide = glide_rows(gliding, _progress("plans gliding", states))
     chosen = compared_rows(rows, compared)
-    return ConstrainedRun(spec, bound, rows, compare(chosen, _progress("IPOPT comparisons", len(chosen))))
+    return ConstrainedRun(spec, bound, rows, compare(chosen, _progress("IPOPT comparisons", len(chosen))),
+                          glide_bound, glide)
 
 
 def _progress(what: str, total: int) -> Callable[[int], None]:

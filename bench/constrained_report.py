@@ -14,6 +14,7 @@ import numpy as np
 from constrained import STARTS, ConstrainedRun, PlanRow
 from targets import (
     TARGET_COVERAGE,
+    TARGET_GLIDE_P99,
     TARGET_HOMOTOPY_SHARE,
     TARGET_PLAN_MAX,
     TARGET_PLAN_P99,
@@ -72,6 +73,20 @@ def summary(run: ConstrainedRun) -> dict:
         "gap_inactive_median": _median([c.gap for c in run.comparisons if not c.row.active and math.isfinite(c.gap)]),
         "best_start": dict(collections.Counter(min(c.costs, key=c.costs.get) for c in run.comparisons
                                                if c.costs).most_common()),
+        **_glide_summary(run),
+    }
+
+
+def _glide_summary(run: ConstrainedRun) -> dict:
+    """The glide-mode part's numbers (issue 17)."""
+    plans = [g.plan for g in run.glide]
+    return {
+        "glide_states": len(run.glide), "glide_bound": run.glide_bound,
+        "glide_statuses": dict(collections.Counter(p.status.name for p in plans).most_common()),
+        "glide_solves_median": float(np.median([p.linear_solves for p in plans])) if plans else math.nan,
+        "glide_solves_max": max((p.linear_solves for p in plans), default=0),
+        "glide_over_bound": sum(p.linear_solves > p.linear_solve_bound for p in plans),
+        "glide_ms": _stats([g.seconds for g in run.glide]),
     }
 
 
@@ -99,6 +114,12 @@ def bars(s: dict) -> list[tuple[str, str, bool]]:
          f"{i99 / p99:.1f}x)", p99 <= 1e3 * TARGET_PLAN_P99),
         (f"plan time max <= {1e3 * TARGET_PLAN_MAX:g} ms", f"{worst:.2f} ms (IPOPT one start: {imax:.1f} ms, "
          f"{imax / worst:.1f}x)", worst <= 1e3 * TARGET_PLAN_MAX),
+        ("gliding: linear solves of a plan within its bound",
+         f"max {s['glide_solves_max']} of {s['glide_bound']}; over: {s['glide_over_bound']}",
+         s["glide_over_bound"] == 0),
+        (f"gliding: plan time p99 <= {1e3 * TARGET_GLIDE_P99:g} ms (issue 17)",
+         f"{s['glide_ms'][1]:.2f} ms (median {s['glide_ms'][0]:.2f} ms, max {s['glide_ms'][2]:.2f} ms)",
+         s["glide_ms"][1] <= 1e3 * TARGET_GLIDE_P99),
     ]
 
 
@@ -118,18 +139,23 @@ def section(run: ConstrainedRun, png_name: str) -> str:
     time_rows = [_ms_row("plan, every state that solved", s["plan_ms"]),
                  _ms_row("plan with a limit active", s["plan_active_ms"]),
                  _ms_row("INFEASIBLE below D (no solve)", s["infeasible_ms"]),
+                 _ms_row("plan gliding (the energy balance included), every state", s["glide_ms"]),
                  _ms_row("IPOPT, one start", s["ipopt_ms"]),
                  _ms_row(f"IPOPT, all {len(STARTS)} starts of a state", s["ipopt_best_of_starts_ms"])]
     sources = ", ".join(f"{name} {count}" for name, count in s["sources"].items())
     best = ", ".join(f"{name} {count}" for name, count in s["best_start"].items())
-    return f"""## Constrained planning over the envelope (issue 14)
+    glide_statuses = ", ".join(f"{name} {count}" for name, count in s["glide_statuses"].items())
+    return f"""## Constrained planning over the envelope (issues 14 and 17)
 
 {s['states']} seeded states of the envelope tool's default sweep (seed {s['seed']}; bench/constrained.py: 1-12 km,
 any bearing and heading, 30-80 m/s, bank limit 30 deg, roll-rate limit 20 deg/s, initial bank within
 +-max_bank / 2, downrange 1.02-6 x the distance), each planned by the node's planner at N = 100 (the
 method of {PAPER}, with the limits inside: bench/constrained.py's docstring) and each OK plan checked by
 `homotopy_core.verify_path`. Worst-case linear solves of one plan, printed before solving: {s['bound']}.
-Wall-clock times in this process, one plan after the other.
+Wall-clock times in this process, one plan after the other. Gliding: {s['glide_states']} seeded states of
+`homotopy_guidance_envelope --energy`'s sweep (the same dimensions, the node's glide ratio and reserve),
+each planned in glide mode, the energy balance included (worst-case linear solves printed before
+solving: {s['glide_bound']}; median {s['glide_solves_median']:.0f}; statuses {glide_statuses}).
 
 {_table(["bar", "measured", "met"], bar_rows)}
 

@@ -26,6 +26,8 @@ TARGET_HOMOTOPY_SHARE = 0.99
 """Least share of OK plans that are the homotopy's optimum, not the geometric fallback (issue 14)."""
 TARGET_PLAN_P99, TARGET_PLAN_MAX = 3e-3, 6e-3
 """Largest p99 and max wall time [s] of a plan at N = 100 with the limits active (issue 14)."""
+TARGET_GLIDE_P99 = 5e-3
+"""Largest p99 wall time [s] of a plan at N = 100 in glide mode, the energy balance included (issue 17)."""
 SPREADS = ("relative_spread", "spread", "baseline_spread", "cpu_spread")
 """Timing's p99 / median variants the spread target reports (the first decides it)."""
 

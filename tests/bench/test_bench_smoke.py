@@ -77,6 +77,17 @@ def test_quick_run_fixed_work_and_honest_claims(tmp_path_factory: pytest.TempPat
             assert r["flown_bc_error"] <= 1e-2
 
 
+def test_quick_run_plans_the_envelope_gliding_within_the_bound(tmp_path_factory: pytest.TempPathFactory) -> None:
+    """The glide-mode part (issue 17): every state planned with the energy balance, its solves within the
+    bound printed before solving, which the guidance's planner reports too."""
+    c = _result(tmp_path_factory)["constrained"]
+    assert c["glide_states"] == c["states"] and sum(c["glide_statuses"].values()) == c["states"]
+    assert c["glide_statuses"].get("OK", 0) >= 0.8 * c["states"]
+    assert c["glide_over_bound"] == 0 and 0 < c["glide_solves_max"] <= c["glide_bound"]
+    assert c["glide_bound"] > c["bound"]  # the balance's re-solves and its replan come on top
+    assert all(math.isfinite(v) and v > 0.0 for v in c["glide_ms"])
+
+
 def test_quick_run_scaling_second_order(tmp_path_factory: pytest.TempPathFactory) -> None:
     data = _result(tmp_path_factory)
     ref = data["reference_cost"]
