@@ -194,16 +194,22 @@ def starts(row: PlanRow, problem: hc.ApproachProblem) -> dict[str, tuple[float, 
     return out
 
 
+def timed_plan(state: EnvelopeState) -> tuple[Plan, float]:
+    """The node's plan of ``state`` (its downrange given, or gliding with an energy setting) and the wall
+    time of ``Planner.plan`` [s]."""
+    planner, sample = state.planner(), state.sample()
+    t0 = time.perf_counter()
+    plan = planner.plan(sample, downrange=state.downrange if state.energy is None else 0.0)
+    return plan, time.perf_counter() - t0
+
+
 def plan_rows(spec: SweepSpec, progress: Callable[[int], None]) -> list[PlanRow]:
     """Plan and check every state of ``spec`` in this process."""
     bound, rows = DubinsBound(), []
     for i in range(spec.states):
         state = spec.state(i)
         labelled = bound.label(state)
-        planner = planner_for(state.max_bank, state.max_roll_rate)
-        t0 = time.perf_counter()
-        plan = planner.plan(state.sample(), downrange=state.downrange)
-        seconds = time.perf_counter() - t0
+        plan, seconds = timed_plan(state)
         verified = verify_plan(plan, state).ok if plan.ok else None
         rows.append(PlanRow(state, labelled.label, labelled.shortest, plan, verified, seconds))
         progress(i + 1)
@@ -214,11 +220,7 @@ def glide_rows(spec: SweepSpec, progress: Callable[[int], None]) -> list[GlideRo
     """Plan every state of ``spec`` (an ``--energy`` sweep) gliding, in this process."""
     rows = []
     for i in range(spec.states):
-        state = spec.state(i)
-        planner, sample = state.planner(), state.sample()
-        t0 = time.perf_counter()
-        plan = planner.plan(sample)
-        rows.append(GlideRow(plan, time.perf_counter() - t0))
+        rows.append(GlideRow(*timed_plan(spec.state(i))))
         progress(i + 1)
     return rows
 
